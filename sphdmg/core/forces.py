@@ -1,0 +1,60 @@
+"""Bond forces: the interaction-area momentum equation and hourglass control.
+
+The force of bond ij on i is (1 - w_ij) V_i V_j (P_i L_i^-1 + P_j L_j^-1) grad W_ij,
+which is (1 - w_ij)(P_i A_ij - P_j A_ji) with A_ij = V_i V_j L_i^-1 grad W_ij
+(eqs. 15, 18 in the Total-Lagrangian form). Each row sums its own bonds only
+(gather), and bond ij and ji give equal and opposite forces, so linear momentum
+is conserved to round-off without any write race.
+"""
+
+import numpy as np
+from numba import prange
+
+from .._jit import jit
+from .kernel import dw_dr, w
+
+
+@jit(parallel=True)
+def bond_forces(x, X, volume, offsets, neighbours, damage, h, dim, n, M, F,
+                hourglass_modulus, hourglass_coefficient, force, hourglass_force):
+    """Internal force on every real particle, and the hourglass part of it.
+
+    Hourglass control (Ganzenmueller 2015): the current bond x_ij is compared with
+    the one the two particles' F predict, 1/2 (F_i + F_j) X_ij; the mismatch along
+    the bond is pushed back by a spring scaled by the kernel and the modulus.
+    """
+    for i in prange(n):
+        f0 = f1 = f2 = 0.0
+        q0 = q1 = q2 = 0.0
+        for k in range(offsets[i], offsets[i + 1]):
+            intact = 1.0 - damage[k]
+            if intact <= 0.0:
+                continue
+            j = neighbours[k]
+            d0, d1, d2 = X[j, 0] - X[i, 0], X[j, 1] - X[i, 1], X[j, 2] - X[i, 2]
+            r0 = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+            s = -intact * volume[i] * volume[j] * dw_dr(r0, h[i], dim) / r0
+            g0, g1, g2 = s * d0, s * d1, s * d2
+            f0 += (M[i, 0, 0] + M[j, 0, 0]) * g0 + (M[i, 0, 1] + M[j, 0, 1]) * g1 + (M[i, 0, 2] + M[j, 0, 2]) * g2
+            f1 += (M[i, 1, 0] + M[j, 1, 0]) * g0 + (M[i, 1, 1] + M[j, 1, 1]) * g1 + (M[i, 1, 2] + M[j, 1, 2]) * g2
+            f2 += (M[i, 2, 0] + M[j, 2, 0]) * g0 + (M[i, 2, 1] + M[j, 2, 1]) * g1 + (M[i, 2, 2] + M[j, 2, 2]) * g2
+            if hourglass_coefficient > 0.0:
+                x0, x1, x2 = x[j, 0] - x[i, 0], x[j, 1] - x[i, 1], x[j, 2] - x[i, 2]
+                r = np.sqrt(x0 * x0 + x1 * x1 + x2 * x2)
+                e0 = 0.5 * ((F[i, 0, 0] + F[j, 0, 0]) * d0 + (F[i, 0, 1] + F[j, 0, 1]) * d1 + (F[i, 0, 2] + F[j, 0, 2]) * d2) - x0
+                e1 = 0.5 * ((F[i, 1, 0] + F[j, 1, 0]) * d0 + (F[i, 1, 1] + F[j, 1, 1]) * d1 + (F[i, 1, 2] + F[j, 1, 2]) * d2) - x1
+                e2 = 0.5 * ((F[i, 2, 0] + F[j, 2, 0]) * d0 + (F[i, 2, 1] + F[j, 2, 1]) * d1 + (F[i, 2, 2] + F[j, 2, 2]) * d2) - x2
+                # mismatch along the bond: > 0 means j sits closer than F predicts
+                mismatch = (e0 * x0 + e1 * x1 + e2 * x2) / r
+                stiffness = (intact * hourglass_coefficient * 0.5 * (hourglass_modulus[i] + hourglass_modulus[j])
+                             * volume[i] * volume[j] * w(r0, h[i], dim) / (r0 * r0))
+                c = -stiffness * mismatch / r
+                q0 += c * x0
+                q1 += c * x1
+                q2 += c * x2
+        force[i, 0] = f0 + q0
+        force[i, 1] = f1 + q1
+        force[i, 2] = f2 + q2
+        hourglass_force[i, 0] = q0
+        hourglass_force[i, 1] = q1
+        hourglass_force[i, 2] = q2

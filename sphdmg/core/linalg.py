@@ -1,0 +1,54 @@
+"""3x3 helpers written out, so the hot loops allocate nothing."""
+
+from .._jit import jit
+
+
+@jit
+def det3(A):
+    return (
+        A[0, 0] * (A[1, 1] * A[2, 2] - A[1, 2] * A[2, 1])
+        - A[0, 1] * (A[1, 0] * A[2, 2] - A[1, 2] * A[2, 0])
+        + A[0, 2] * (A[1, 0] * A[2, 1] - A[1, 1] * A[2, 0])
+    )
+
+
+@jit
+def inv3(A, out):
+    """out = A^-1; returns det A (out untouched when det is 0)."""
+    d = det3(A)
+    if d == 0.0:
+        return d
+    s = 1.0 / d
+    out[0, 0] = (A[1, 1] * A[2, 2] - A[1, 2] * A[2, 1]) * s
+    out[0, 1] = (A[0, 2] * A[2, 1] - A[0, 1] * A[2, 2]) * s
+    out[0, 2] = (A[0, 1] * A[1, 2] - A[0, 2] * A[1, 1]) * s
+    out[1, 0] = (A[1, 2] * A[2, 0] - A[1, 0] * A[2, 2]) * s
+    out[1, 1] = (A[0, 0] * A[2, 2] - A[0, 2] * A[2, 0]) * s
+    out[1, 2] = (A[0, 2] * A[1, 0] - A[0, 0] * A[1, 2]) * s
+    out[2, 0] = (A[1, 0] * A[2, 1] - A[1, 1] * A[2, 0]) * s
+    out[2, 1] = (A[0, 1] * A[2, 0] - A[0, 0] * A[2, 1]) * s
+    out[2, 2] = (A[0, 0] * A[1, 1] - A[0, 1] * A[1, 0]) * s
+    return d
+
+
+@jit
+def matmul3(A, B, out):
+    for a in range(3):
+        for b in range(3):
+            out[a, b] = A[a, 0] * B[0, b] + A[a, 1] * B[1, b] + A[a, 2] * B[2, b]
+
+
+@jit
+def matmul3_bt(A, B, out):
+    """out = A B^T"""
+    for a in range(3):
+        for b in range(3):
+            out[a, b] = A[a, 0] * B[b, 0] + A[a, 1] * B[b, 1] + A[a, 2] * B[b, 2]
+
+
+@jit
+def matmul3_at(A, B, out):
+    """out = A^T B"""
+    for a in range(3):
+        for b in range(3):
+            out[a, b] = A[0, a] * B[0, b] + A[1, a] * B[1, b] + A[2, a] * B[2, b]

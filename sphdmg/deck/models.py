@@ -1,0 +1,319 @@
+"""The input deck, as pydantic models.
+
+These models are the deck format: `schemas/deck.schema.json` is generated from
+them (``sphdmg schema``) and the examples are validated against them. Field
+checks live on the fields; checks that need several fields (a body's material
+exists, a gauge lies inside its body) are in `sphdmg.deck.checks`, so that each
+error can name the exact path of the field at fault.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Annotated, Literal, Union
+
+import numpy as np
+from pydantic import (
+    AfterValidator,
+    Discriminator,
+    Tag,
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Field,
+    WithJsonSchema,
+    field_validator,
+    model_validator,
+)
+from pydantic_core import PydanticCustomError
+
+from .units import QUANTITY_PATTERN, SI_UNIT, UnitError, to_si
+
+
+def quantity(dimension: str, *, gt: float | None = None, ge: float | None = None):
+    """A float field that takes SI numbers or strings with units of `dimension`."""
+
+    def convert(value):
+        try:
+            number = to_si(value, dimension)
+        except UnitError as exc:
+            raise PydanticCustomError("quantity", str(exc)) from None
+        if not math.isfinite(number):
+            raise PydanticCustomError("finite", "expected a finite number, got {value}", {"value": value})
+        return number
+
+    def bound(number: float) -> float:
+        if gt is not None and not number > gt:
+            raise PydanticCustomError("greater_than", "must be greater than {gt}, got {value}", {"gt": gt, "value": number})
+        if ge is not None and not number >= ge:
+            raise PydanticCustomError("greater_equal", "must be at least {ge}, got {value}", {"ge": ge, "value": number})
+        return number
+
+    unit = SI_UNIT[dimension]
+    number_schema: dict = {"type": "number"}
+    if gt is not None:
+        number_schema["exclusiveMinimum"] = gt
+    if ge is not None:
+        number_schema["minimum"] = ge
+    schema = {
+        "anyOf": [number_schema, {"type": "string", "pattern": QUANTITY_PATTERN}],
+        "description": f"{dimension.replace('_', ' ')}: a number in {unit or 'SI'} or a string with a unit"
+        + (f", e.g. '1 {unit}'" if unit else ""),
+    }
+    return Annotated[float, BeforeValidator(convert), AfterValidator(bound), WithJsonSchema(schema)]
+
+
+Length = quantity("length")
+PositiveLength = quantity("length", gt=0)
+PositiveTime = quantity("time", gt=0)
+Velocity = quantity("velocity")
+PositivePressure = quantity("pressure", gt=0)
+PositiveDensity = quantity("density", gt=0)
+Angle = quantity("angle")
+Number = quantity("dimensionless")
+
+Vector = list[Length]
+VelocityVector = list[Velocity]
+
+
+class Model(BaseModel):
+    model_config = ConfigDict(extra="forbid", populate_by_name=True)
+
+
+# ---------------------------------------------------------------- kernel and time
+
+
+class Kernel(Model):
+    type: Literal["cubic_spline"] = "cubic_spline"
+    h_factor: float = Field(1.3, gt=0.5, le=3.0, description="smoothing length h = h_factor x spacing (paper: 1.3)")
+
+
+class Time(Model):
+    end: PositiveTime = Field(description="simulated end time")
+    cfl: float = Field(0.3, gt=0, le=1.0, description="dt = cfl * min h / (c + |v|)")
+    dt: quantity("time", gt=0) | None = Field(None, description="fixed time step instead of the CFL estimate (still capped by it)")
+
+
+class Hourglass(Model):
+    coefficient: float = Field(
+        10.0, ge=0, description="Ganzenmueller hourglass control: penalty on the bond mismatch F X_ij - x_ij (0: off)"
+    )
+
+
+# ---------------------------------------------------------------- materials
+
+
+class LinearElastic(Model):
+    """Isotropic St Venant-Kirchhoff."""
+
+    model: Literal["linear_elastic"]
+    density: PositiveDensity
+    youngs_modulus: PositivePressure
+    poisson_ratio: float = Field(gt=-1.0, lt=0.5)
+    notes: str | None = None
+
+
+class OrthotropicElastic(Model):
+    """St Venant-Kirchhoff in the material axes a, b, c of a body or ply."""
+
+    model: Literal["orthotropic_elastic"]
+    density: PositiveDensity
+    e1: PositivePressure
+    e2: PositivePressure
+    e3: PositivePressure
+    g12: PositivePressure
+    g13: PositivePressure
+    g23: PositivePressure
+    nu12: float
+    nu13: float
+    nu23: float
+    notes: str | None = None
+
+    @model_validator(mode="after")
+    def _positive_definite(self):
+        from ..materials.elastic import orthotropic_stiffness
+
+        eig = np.linalg.eigvalsh(orthotropic_stiffness(self))
+        if not np.all(eig > 0):
+            raise PydanticCustomError(
+                "orthotropic", "the engineering constants give a stiffness that is not positive definite (check nu12, nu13, nu23)"
+            )
+        return self
+
+
+Material = Annotated[Union[LinearElastic, OrthotropicElastic], Field(discriminator="model")]
+
+
+# ---------------------------------------------------------------- geometry
+
+
+class Box(Model):
+    type: Literal["box"]
+    min: Vector
+    max: Vector
+
+
+class Cylinder(Model):
+    """A circular cylinder (3D only) from `start` to `end` of its axis."""
+
+    type: Literal["cylinder"]
+    start: Vector
+    end: Vector
+    radius: PositiveLength
+
+
+class Sphere(Model):
+    """A ball; in 2D a disc, in 1D a segment."""
+
+    type: Literal["sphere"]
+    center: Vector
+    radius: PositiveLength
+
+
+class Laminate(Model):
+    """A box cut into plies along `normal_axis`, ply k with fibres at `stacking[k]`
+    degrees from `reference_axis`, counter-clockwise about the normal; plies are
+    stacked from `min` upwards."""
+
+    type: Literal["laminate"]
+    min: Vector
+    max: Vector
+    stacking: list[Angle] = Field(min_length=1, description="ply angles in degrees, from the lowest ply up")
+    ply_thickness: PositiveLength
+    normal_axis: int = Field(2, ge=0, le=2)
+    reference_axis: int = Field(0, ge=0, le=2)
+
+
+Geometry = Annotated[Union[Box, Cylinder, Sphere, Laminate], Field(discriminator="type")]
+
+
+class Region(Model):
+    """An axis-aligned box that selects particles by their reference position."""
+
+    min: Vector
+    max: Vector
+
+
+# ---------------------------------------------------------------- bodies
+
+
+class LinearVelocity(Model):
+    """Velocity component `component` (default: `axis`) varying linearly along
+    coordinate `axis`, from `from` at the body's lowest extent to `to` at its highest."""
+
+    type: Literal["linear"]
+    axis: int = Field(ge=0, le=2)
+    from_: Velocity = Field(alias="from")
+    to: Velocity
+    component: int | None = Field(None, ge=0, le=2)
+
+
+def _velocity_kind(value):
+    return "linear" if isinstance(value, (dict, LinearVelocity)) else "vector"
+
+
+InitialVelocity = Annotated[
+    Union[Annotated[VelocityVector, Tag("vector")], Annotated[LinearVelocity, Tag("linear")]],
+    Discriminator(_velocity_kind),
+]
+
+
+class MaterialAxes(Model):
+    """Material axes of an orthotropic body: `a` (fibre) and `b`; `c = a x b`."""
+
+    a: list[float]
+    b: list[float]
+
+    @model_validator(mode="after")
+    def _orthogonal(self):
+        a, b = np.array(self.a, float), np.array(self.b, float)
+        if a.shape != (3,) or b.shape != (3,):
+            raise PydanticCustomError("axes", "a and b need 3 components each")
+        if np.linalg.norm(a) == 0 or np.linalg.norm(b) == 0:
+            raise PydanticCustomError("axes", "a and b must be non-zero")
+        if abs(a @ b) > 1e-6 * np.linalg.norm(a) * np.linalg.norm(b):
+            raise PydanticCustomError("axes", "a and b must be orthogonal")
+        return self
+
+
+class Body(Model):
+    material: str
+    spacing: PositiveLength
+    geometry: Geometry
+    velocity: InitialVelocity | None = Field(None, description="initial velocity: a vector, or a linear field")
+    axes: MaterialAxes | None = None
+
+
+# ---------------------------------------------------------------- boundaries, contact, gauges, output
+
+
+class Symmetry(Model):
+    type: Literal["symmetry"]
+    point: Vector
+    normal: list[float]
+
+
+class Fixed(Model):
+    type: Literal["fixed"]
+    region: Region
+    body: str | None = None
+
+
+class PrescribedVelocity(Model):
+    type: Literal["velocity"]
+    region: Region
+    velocity: list[Velocity | None] = Field(description="per component; null leaves a component free")
+    body: str | None = None
+
+
+Boundary = Annotated[Union[Symmetry, Fixed, PrescribedVelocity], Field(discriminator="type")]
+
+
+class Contact(Model):
+    bodies: list[str] = Field(min_length=2, description="every pair of these bodies may touch")
+    distance_factor: float = Field(1.0, gt=0, description="contact distance = factor x mean spacing of the pair")
+    stiffness_factor: float = Field(1.0, gt=0, description="penalty stiffness relative to one spacing of the softer body")
+
+
+GaugeQuantity = Literal[
+    "stress_xx", "stress_yy", "stress_zz", "stress_yz", "stress_xz", "stress_xy",
+    "velocity_x", "velocity_y", "velocity_z",
+    "displacement_x", "displacement_y", "displacement_z",
+]  # fmt: skip
+
+
+class Gauge(Model):
+    """Records the particle of `body` nearest to `at` (reference position) every step."""
+
+    body: str
+    at: Vector
+    record: list[GaugeQuantity] = Field(["stress_xx"], min_length=1)
+
+
+class Output(Model):
+    file: str = "sphdmg.h5"
+    every: quantity("time", gt=0) | None = Field(None, description="time between snapshots (default: end / 20)")
+
+
+class Deck(Model):
+    schema_: str | None = Field(None, alias="$schema")
+    title: str
+    notes: str | None = None
+    dimension: Literal[1, 2, 3]
+    kernel: Kernel = Kernel()
+    time: Time
+    hourglass: Hourglass = Hourglass()
+    materials: dict[str, Material] = Field(min_length=1)
+    bodies: dict[str, Body] = Field(min_length=1)
+    boundaries: list[Boundary] = []
+    contact: list[Contact] = []
+    gauges: dict[str, Gauge] = {}
+    output: Output = Output()
+
+    @field_validator("bodies", "materials", "gauges")
+    @classmethod
+    def _names(cls, value: dict):
+        for name in value:
+            if not name or "/" in name:
+                raise PydanticCustomError("name", "names must be non-empty and contain no '/', got '{name}'", {"name": name})
+        return value

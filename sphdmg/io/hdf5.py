@@ -1,0 +1,170 @@
+"""HDF5 result file: snapshots, gauges, energy history, checkpoint, summary.
+
+The layout is an external contract (post-processing tools read it), so names
+and shapes here must not drift:
+
+    /                      attrs: deck (JSON str), body_names (JSON list str), dimension
+    /snapshots/<000000>    attrs: time, step; datasets position (N,3), velocity (N,3),
+                           stress (N,6) Voigt xx,yy,zz,yz,xz,xy, damage (N,), body (N,) int32,
+                           plus caller-supplied extras
+    /gauges/<name>/<q>     1D series, "time" among them
+    /energy/<key>          1D series
+    /checkpoint            arrays + attrs needed to restart
+    /summary               attrs only
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from .xdmf import write_xdmf_from_file
+
+_STANDARD = ("position", "velocity", "stress", "damage", "body")
+
+
+class OutputWriter:
+    """Writes one run's result file; every write is flushed so a crash keeps it."""
+
+    def __init__(self, path, deck_json: str, body_names: list[str], dimension: int):
+        self.path = Path(path)
+        self._file = h5py.File(self.path, "w")
+        self._file.attrs["deck"] = deck_json
+        self._file.attrs["body_names"] = json.dumps(list(body_names))
+        self._file.attrs["dimension"] = int(dimension)
+        self._snapshots = self._file.create_group("snapshots")
+        self._count = 0
+
+    # -- snapshots ---------------------------------------------------------
+
+    def write_snapshot(self, step: int, time: float, position, velocity, stress_voigt,
+                       damage, body, extra: dict[str, np.ndarray] | None = None) -> str:
+        """Append snapshot number k (returns its name, e.g. "000003")."""
+        position = _as(position, np.float64, "position", ncols=3)
+        n = position.shape[0]
+        data = {
+            "position": position,
+            "velocity": _as(velocity, np.float64, "velocity", ncols=3, n=n),
+            "stress": _as(stress_voigt, np.float64, "stress", ncols=6, n=n),
+            "damage": _as(damage, np.float64, "damage", n=n),
+            "body": _as(body, np.int32, "body", n=n),
+        }
+        for name, arr in (extra or {}).items():
+            if name in data:
+                raise ValueError(f"extra array {name!r} clashes with a standard snapshot dataset")
+            data[name] = np.asarray(arr)
+
+        name = f"{self._count:06d}"
+        group = self._snapshots.create_group(name)
+        group.attrs["time"] = float(time)
+        group.attrs["step"] = int(step)
+        for key, arr in data.items():
+            group.create_dataset(key, data=arr)
+        self._count += 1
+
+        self._file.flush()
+        # Keep the XDMF in step so a run can be opened in ParaView while it goes.
+        write_xdmf_from_file(self._file)
+        return name
+
+    # -- time series ---------------------------------------------------------
+
+    def write_gauges(self, gauges: dict[str, dict[str, np.ndarray]]) -> None:
+        """(Re)write /gauges/<name>/<quantity> with the full series so far."""
+        root = self._file.require_group("gauges")
+        for gauge, series in gauges.items():
+            _replace_datasets(root.require_group(gauge), series)
+        self._file.flush()
+
+    def write_energy(self, history: dict[str, np.ndarray]) -> None:
+        """(Re)write /energy/<key> with the full history so far."""
+        _replace_datasets(self._file.require_group("energy"), history)
+        self._file.flush()
+
+    # -- restart and summary ----------------------------------------------
+
+    def write_checkpoint(self, arrays: dict[str, np.ndarray], attrs: dict) -> None:
+        """Replace /checkpoint entirely, so a restart never mixes two states.
+
+        Attribute values must be HDF5-storable (numbers, strings, numeric
+        arrays); encode anything nested as JSON first.
+        """
+        if "checkpoint" in self._file:
+            # HDF5 reuses the freed space while the file stays open, so
+            # repeated checkpoints do not grow the file without bound.
+            del self._file["checkpoint"]
+        group = self._file.create_group("checkpoint")
+        for key, arr in arrays.items():
+            group.create_dataset(key, data=np.asarray(arr))
+        for key, value in attrs.items():
+            group.attrs[key] = value
+        self._file.flush()
+
+    def write_summary(self, attrs: dict) -> None:
+        """Set attributes on /summary (added to or overwriting earlier ones)."""
+        group = self._file.require_group("summary")
+        for key, value in attrs.items():
+            group.attrs[key] = value
+        self._file.flush()
+
+    # -- lifetime ------------------------------------------------------------
+
+    def flush(self) -> None:
+        self._file.flush()
+
+    def close(self) -> None:
+        if not self._file.id.valid:
+            return
+        if self._count:
+            write_xdmf_from_file(self._file)
+        self._file.close()
+
+    def __enter__(self) -> OutputWriter:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def read_checkpoint(path) -> tuple[dict[str, np.ndarray], dict]:
+    """Return (arrays, attrs) of /checkpoint in the result file at ``path``."""
+    with h5py.File(path, "r") as f:
+        if "checkpoint" not in f:
+            raise ValueError(f"{path} holds no /checkpoint group; the run did not "
+                             "write one (checkpointing off, or it stopped earlier)")
+        group = f["checkpoint"]
+        arrays: dict[str, np.ndarray] = {}
+
+        def collect(name, obj):
+            if isinstance(obj, h5py.Dataset):
+                arrays[name] = obj[()]
+
+        # visititems so that keys containing "/" (nested groups) round-trip too.
+        group.visititems(collect)
+        attrs = {k: _plain(v) for k, v in group.attrs.items()}
+    return arrays, attrs
+
+
+def _as(values, dtype, name: str, ncols: int | None = None, n: int | None = None) -> np.ndarray:
+    arr = np.asarray(values, dtype=dtype)
+    want = "(N,)" if ncols is None else f"(N, {ncols})"
+    ok = arr.ndim == 1 if ncols is None else (arr.ndim == 2 and arr.shape[1] == ncols)
+    if not ok or (n is not None and arr.shape[0] != n):
+        got_n = f" with N={n}" if n is not None else ""
+        raise ValueError(f"snapshot {name!r} must have shape {want}{got_n}, got {arr.shape}")
+    return arr
+
+
+def _replace_datasets(group: h5py.Group, series: dict[str, np.ndarray]) -> None:
+    for key, values in series.items():
+        if key in group:
+            del group[key]
+        group.create_dataset(key, data=np.asarray(values))
+
+
+def _plain(value):
+    # numpy scalars -> Python scalars, so attrs compare and JSON-encode naturally.
+    return value.item() if isinstance(value, np.generic) else value

@@ -1,0 +1,300 @@
+"""Deck -> scene: particles of every body, mirror ghosts, bonds, constraints.
+
+The scene is plain arrays (struct of arrays) that the core kernels take as
+they are. Real particles come first, body by body; ghosts (images across
+symmetry planes) follow, so a kernel loops over ``range(n)`` for the real ones
+and reads ghosts as neighbours only.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from ..deck import models as m
+from ..deck.load import DeckError
+from ..materials.elastic import isotropic_stiffness, orthotropic_stiffness
+from . import geometry as geo
+
+
+@dataclass
+class Gauge:
+    name: str
+    particle: int
+    record: list[str]
+
+
+@dataclass
+class Scene:
+    dim: int
+    n: int  # real particles
+    body_names: list[str]
+    X: np.ndarray  # (n_total, 3) reference positions, ghosts included
+    volume: np.ndarray  # (n_total,)
+    h: np.ndarray  # (n_total,) smoothing length
+    body: np.ndarray  # (n_total,) int32
+    mass: np.ndarray  # (n,)
+    velocity: np.ndarray  # (n, 3) initial
+    material: np.ndarray  # (n_total,) index into stiffness
+    stiffness: np.ndarray  # (n_materials, 6, 6) in material axes
+    axes: np.ndarray  # (n_total, 3, 3) rows a, b, c
+    wave_speed: np.ndarray  # (n,) largest longitudinal speed of the material
+    hourglass_modulus: np.ndarray  # (n_total,)
+    offsets: np.ndarray  # (n + 1,) CSR over real particles
+    neighbours: np.ndarray  # (n_bonds,) int64, may point at ghosts
+    ghost_source: np.ndarray  # (n_ghost,) real particle each ghost mirrors
+    ghost_R: np.ndarray  # (n_ghost, 3, 3)
+    ghost_t: np.ndarray  # (n_ghost, 3)
+    constraint_index: np.ndarray
+    constraint_mask: np.ndarray
+    constraint_value: np.ndarray
+    contact_candidates: np.ndarray  # particles (real and ghost) of bodies that can touch
+    contact_allowed: np.ndarray  # (n_bodies, n_bodies) bool
+    contact_distance: np.ndarray  # (n_bodies, n_bodies)
+    contact_stiffness: np.ndarray  # (n_bodies, n_bodies)
+    contact_dt: float  # time-step bound from the stiffest contact spring
+    gauges: list[Gauge] = field(default_factory=list)
+
+    @property
+    def n_total(self) -> int:
+        return len(self.X)
+
+    @property
+    def n_bonds(self) -> int:
+        return len(self.neighbours)
+
+
+def _material_data(material) -> tuple[np.ndarray, float, float, float]:
+    """(stiffness C, density, longitudinal wave speed bound, hourglass modulus)."""
+    if isinstance(material, m.LinearElastic):
+        C = isotropic_stiffness(material.youngs_modulus, material.poisson_ratio)
+        modulus = material.youngs_modulus
+    else:
+        C = orthotropic_stiffness(material)
+        # one scalar per particle scales the hourglass springs of every direction
+        modulus = (material.e1 * material.e2 * material.e3) ** (1.0 / 3.0)
+    c = np.sqrt(np.max(np.diag(C)[:3]) / material.density)
+    return C, material.density, c, modulus
+
+
+def _initial_velocity(body: m.Body, X: np.ndarray, dim: int) -> np.ndarray:
+    v = np.zeros((len(X), 3))
+    spec = body.velocity
+    if isinstance(spec, list):
+        v[:, :dim] = spec
+    elif isinstance(spec, m.LinearVelocity):
+        lo, hi = geo.bounds(body.geometry, dim)
+        a = spec.axis
+        s = (X[:, a] - lo[a]) / (hi[a] - lo[a])
+        comp = spec.axis if spec.component is None else spec.component
+        v[:, comp] = spec.from_ + s * (spec.to - spec.from_)
+    return v
+
+
+def _reflection(point, normal, dim):
+    n = np.zeros(3)
+    n[:dim] = normal
+    n /= np.linalg.norm(n)
+    p = np.zeros(3)
+    p[:dim] = point
+    R = np.eye(3) - 2.0 * np.outer(n, n)
+    return R, 2.0 * (p @ n) * n, p, n
+
+
+def build_scene(deck: m.Deck) -> Scene:
+    dim = deck.dimension
+    names = list(deck.bodies)
+    material_names = list(deck.materials)
+    mat_data = [_material_data(deck.materials[k]) for k in material_names]
+
+    X, V, H, B, MAT, AX, VEL = [], [], [], [], [], [], []
+    for b, name in enumerate(names):
+        body = deck.bodies[name]
+        pos, vol = geo.lattice(body.geometry, body.spacing, dim)
+        k = material_names.index(body.material)
+        if isinstance(body.geometry, m.Laminate):
+            axes = geo.ply_axes(body.geometry, pos)
+        elif body.axes is not None:
+            a = np.array(body.axes.a, float)
+            a /= np.linalg.norm(a)
+            bb = np.array(body.axes.b, float)
+            bb /= np.linalg.norm(bb)
+            axes = np.broadcast_to(np.stack([a, bb, np.cross(a, bb)]), (len(pos), 3, 3))
+        else:
+            axes = np.broadcast_to(np.eye(3), (len(pos), 3, 3))
+        X.append(pos)
+        V.append(vol)
+        H.append(np.full(len(pos), deck.kernel.h_factor * vol[0] ** (1.0 / dim)))
+        B.append(np.full(len(pos), b, np.int32))
+        MAT.append(np.full(len(pos), k, np.int32))
+        AX.append(np.array(axes))
+        VEL.append(_initial_velocity(body, pos, dim))
+    X, volume, h, body_id = np.concatenate(X), np.concatenate(V), np.concatenate(H), np.concatenate(B)
+    material, axes, velocity = np.concatenate(MAT), np.concatenate(AX), np.concatenate(VEL)
+    n = len(X)
+    density = np.array([d[1] for d in mat_data])
+    mass = volume * density[material]
+
+    ghost_source, ghost_R, ghost_t = _ghosts(deck, X, h, body_id)
+    if len(ghost_source):
+        X = np.concatenate([X, np.einsum("gab,gb->ga", ghost_R, X[ghost_source]) + ghost_t])
+        volume = np.concatenate([volume, volume[ghost_source]])
+        h = np.concatenate([h, h[ghost_source]])
+        body_id = np.concatenate([body_id, body_id[ghost_source]])
+        material = np.concatenate([material, material[ghost_source]])
+        axes = np.concatenate([axes, np.einsum("gab,gcb->gca", ghost_R, axes[ghost_source])])
+
+    offsets, neighbours = _bonds(X, h, body_id, n)
+
+    stiffness = np.array([d[0] for d in mat_data])
+    wave = np.array([d[2] for d in mat_data])[material[:n]]
+    hg_modulus = np.array([d[3] for d in mat_data])[material]
+
+    ci, cm, cv = _constraints(deck, X[:n], body_id[:n], names)
+    contact = _contact(deck, names, body_id, volume, mass, mat_data, material_names)
+    gauges = _gauges(deck, X[:n], body_id[:n], names)
+    return Scene(dim=dim, n=n, body_names=names, X=np.ascontiguousarray(X), volume=volume, h=h, body=body_id,
+                 mass=mass, velocity=velocity, material=material, stiffness=stiffness, axes=np.ascontiguousarray(axes),
+                 wave_speed=wave, hourglass_modulus=hg_modulus, offsets=offsets, neighbours=neighbours,
+                 ghost_source=ghost_source, ghost_R=ghost_R, ghost_t=ghost_t,
+                 constraint_index=ci, constraint_mask=cm, constraint_value=cv, gauges=gauges, **contact)
+
+
+def _ghosts(deck: m.Deck, X, h, body_id):
+    """Images of the particles within the kernel support of each symmetry plane.
+
+    Planes are taken in turn and ghosts are mirrored again by later planes, so the
+    corner of two planes gets its doubly-mirrored images too.
+    """
+    dim = deck.dimension
+    src = list(range(len(X)))
+    Rs = [np.eye(3)] * len(X)
+    ts = [np.zeros(3)] * len(X)
+    pos = list(X)
+    for k, bnd in enumerate(deck.boundaries):
+        if not isinstance(bnd, m.Symmetry):
+            continue
+        R, t, p, nrm = _reflection(bnd.point, bnd.normal, dim)
+        P = np.array(pos)
+        d = (P - p) @ nrm
+        side = np.sign(d[: len(X)])
+        if np.any(np.abs(d[: len(X)]) < 1e-9 * h[: len(X)]):
+            raise DeckError([(f"boundaries.{k}.point", "particles lie on this symmetry plane: put it on a face of the body")])
+        if np.any(side > 0) and np.any(side < 0):
+            raise DeckError([(f"boundaries.{k}.point", "bodies lie on both sides of this symmetry plane: model one side only")])
+        near = np.nonzero(np.abs(d) < 2.0 * h[np.array(src)])[0]
+        for q in near:
+            s = src[q]
+            pos.append(R @ pos[q] + t)
+            Rs.append(R @ Rs[q])
+            ts.append(R @ ts[q] + t)
+            src.append(s)
+    n = len(X)
+    if len(src) == n:
+        return np.zeros(0, np.int64), np.zeros((0, 3, 3)), np.zeros((0, 3))
+    return np.array(src[n:], np.int64), np.array(Rs[n:]), np.array(ts[n:])
+
+
+def _bonds(X, h, body_id, n):
+    """Reference neighbours within 2h, same body only, as CSR rows of the real particles."""
+    rows, cols = [], []
+    for b in np.unique(body_id):
+        members = np.nonzero(body_id == b)[0]
+        tree = cKDTree(X[members])
+        radius = 2.0 * h[members[0]] * (1.0 - 1e-12)
+        real = members[members < n]
+        lists = tree.query_ball_point(X[real], radius)
+        for i, nb in zip(real, lists):
+            js = members[np.array(nb, np.int64)]
+            js = np.sort(js[js != i])
+            rows.append(np.full(len(js), i))
+            cols.append(js)
+    rows = np.concatenate(rows)
+    cols = np.concatenate(cols)
+    order = np.lexsort((cols, rows))
+    rows, cols = rows[order], cols[order]
+    offsets = np.zeros(n + 1, np.int64)
+    np.add.at(offsets, rows + 1, 1)
+    return np.cumsum(offsets), cols.astype(np.int64)
+
+
+def _region_members(region: m.Region, X, dim):
+    lo = np.array(region.min, float)
+    hi = np.array(region.max, float)
+    return np.all((X[:, :dim] >= lo) & (X[:, :dim] <= hi), axis=1)
+
+
+def _constraints(deck: m.Deck, X, body_id, names):
+    dim = deck.dimension
+    index, mask, value = [], [], []
+    for k, bnd in enumerate(deck.boundaries):
+        if isinstance(bnd, m.Symmetry):
+            continue
+        sel = _region_members(bnd.region, X, dim)
+        if bnd.body is not None:
+            sel &= body_id == names.index(bnd.body)
+        idx = np.nonzero(sel)[0]
+        if len(idx) == 0:
+            raise DeckError([(f"boundaries.{k}.region", "selects no particle")])
+        msk = np.zeros((len(idx), 3), bool)
+        val = np.zeros((len(idx), 3))
+        if isinstance(bnd, m.Fixed):
+            msk[:, :] = True
+        else:
+            for a, comp in enumerate(bnd.velocity):
+                if comp is not None:
+                    msk[:, a] = True
+                    val[:, a] = comp
+        index.append(idx)
+        mask.append(msk)
+        value.append(val)
+    if not index:
+        return np.zeros(0, np.int64), np.zeros((0, 3), bool), np.zeros((0, 3))
+    return np.concatenate(index), np.concatenate(mask), np.concatenate(value)
+
+
+def _contact(deck: m.Deck, names, body_id, volume, mass, mat_data, material_names):
+    dim = deck.dimension
+    nb = len(names)
+    allowed = np.zeros((nb, nb), bool)
+    distance = np.zeros((nb, nb))
+    stiffness = np.zeros((nb, nb))
+    spacing = np.array([volume[np.argmax(body_id == b)] ** (1.0 / dim) for b in range(nb)])
+    cell_volume = spacing**dim
+    modulus = np.empty(nb)
+    for b, name in enumerate(names):
+        C = mat_data[material_names.index(deck.bodies[name].material)][0]
+        modulus[b] = np.max(np.diag(C)[:3])
+    dt = np.inf
+    for c in deck.contact:
+        ids = [names.index(x) for x in c.bodies]
+        for a in ids:
+            for b in ids:
+                if a == b:
+                    continue
+                rc = c.distance_factor * 0.5 * (spacing[a] + spacing[b])
+                # the stiffness of one spacing of the softer body, over the contact face of the smaller particle
+                face = min(cell_volume[a], cell_volume[b]) ** ((dim - 1) / dim)
+                k = c.stiffness_factor * min(modulus[a], modulus[b]) * face / rc
+                allowed[a, b] = True
+                distance[a, b] = rc
+                stiffness[a, b] = k
+                m_min = min(mass[body_id[: len(mass)] == a].min(), mass[body_id[: len(mass)] == b].min())
+                springs = 2 ** (dim - 1)  # neighbours one particle can press on at once
+                omega = np.sqrt(springs * k * 2.0 / m_min)
+                dt = min(dt, 2.0 / omega)
+    candidates = np.nonzero(np.any(allowed, axis=1)[body_id])[0].astype(np.int64)
+    return dict(contact_candidates=candidates, contact_allowed=allowed, contact_distance=distance,
+                contact_stiffness=stiffness, contact_dt=float(dt))
+
+
+def _gauges(deck: m.Deck, X, body_id, names):
+    dim = deck.dimension
+    out = []
+    for name, g in deck.gauges.items():
+        members = np.nonzero(body_id == names.index(g.body))[0]
+        d = np.linalg.norm(X[members, :dim] - np.array(g.at, float), axis=1)
+        out.append(Gauge(name, int(members[np.argmin(d)]), list(g.record)))
+    return out

@@ -1,0 +1,286 @@
+"""Deck in, state and output out: the one place the step loop lives.
+
+The step is velocity Verlet (kick, drift, forces, kick) with the time step of
+DESIGN §3; each stage is one jitted kernel over the struct-of-arrays state, so
+the Python loop makes a handful of calls per step and never touches a bond.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time as wallclock
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .core.boundaries import impose_velocity, mirror_kinematics, mirror_tensor
+from .core.contact import contact_forces
+from .core.forces import bond_forces
+from .core.kinematics import correction, deformation_and_stress
+from .deck.models import Deck
+from .setup.scene import Scene, build_scene
+
+VOIGT = ((0, 0), (1, 1), (2, 2), (1, 2), (0, 2), (0, 1))
+_STRESS = {"stress_xx": (0, 0), "stress_yy": (1, 1), "stress_zz": (2, 2), "stress_yz": (1, 2), "stress_xz": (0, 2), "stress_xy": (0, 1)}
+_AXIS = {"x": 0, "y": 1, "z": 2}
+
+
+class RunError(RuntimeError):
+    """A run that failed: which step, which particle, which quantity."""
+
+
+@dataclass
+class Energy:
+    kinetic: float = 0.0
+    strain: float = 0.0
+    contact: float = 0.0
+    hourglass: float = 0.0  # work absorbed by the hourglass springs
+    boundary_work: float = 0.0  # work done on the body by imposed velocities
+
+    @property
+    def total(self) -> float:
+        return self.kinetic + self.strain + self.contact + self.hourglass
+
+
+@dataclass
+class Result:
+    summary: dict
+    gauges: dict[str, dict[str, np.ndarray]]
+    energy: dict[str, np.ndarray]
+    output: Path | None = None
+    state: "Simulation | None" = field(default=None, repr=False)
+
+
+class Simulation:
+    def __init__(self, deck: Deck, scene: Scene | None = None):
+        self.deck = deck
+        self.scene = s = scene or build_scene(deck)
+        nt, n = s.n_total, s.n
+        self.x = s.X.copy()
+        self.v = np.zeros((nt, 3))
+        self.v[:n] = s.velocity
+        self.damage = np.zeros(s.n_bonds)
+        self.Linv = np.zeros((nt, 3, 3))
+        self.supported = np.zeros(nt, np.bool_)
+        self.F = np.zeros((nt, 3, 3))
+        self.F[:] = np.eye(3)
+        self.M = np.zeros((nt, 3, 3))
+        self.sigma = np.zeros((n, 3, 3))
+        self.strain_energy = np.zeros(n)
+        self.force = np.zeros((n, 3))
+        self.hourglass_force = np.zeros((n, 3))
+        self.contact_energy = np.zeros(nt)
+        self.time = 0.0
+        self.step_count = 0
+        self.energy = Energy()
+        self._hourglass_power = 0.0
+        self._has_contact = len(s.contact_candidates) > 0
+        self._contact_cell = float(np.max(s.contact_distance)) if self._has_contact else 0.0
+        self.update_correction()
+        self.apply_constraints()
+        self.compute_forces()
+        self._hourglass_power = self._power(self.hourglass_force)
+        self.measure_energy()
+
+    # ------------------------------------------------------------------ stages
+
+    def update_correction(self):
+        s = self.scene
+        correction(s.X, s.volume, s.offsets, s.neighbours, self.damage, s.h, s.dim, s.n, self.Linv, self.supported)
+        if len(s.ghost_source):
+            mirror_tensor(self.Linv, s.n, s.ghost_source, s.ghost_R)
+            self.supported[s.n:] = self.supported[s.ghost_source]
+
+    def compute_forces(self):
+        s = self.scene
+        if len(s.ghost_source):
+            mirror_kinematics(self.x, self.v, s.n, s.ghost_source, s.ghost_R, s.ghost_t)
+        deformation_and_stress(self.x, s.X, s.volume, s.offsets, s.neighbours, self.damage, s.h, s.dim, s.n,
+                               self.Linv, self.supported, s.material, s.stiffness, s.axes,
+                               self.F, self.M, self.sigma, self.strain_energy)
+        if len(s.ghost_source):
+            mirror_tensor(self.F, s.n, s.ghost_source, s.ghost_R)
+            mirror_tensor(self.M, s.n, s.ghost_source, s.ghost_R)
+        bond_forces(self.x, s.X, s.volume, s.offsets, s.neighbours, self.damage, s.h, s.dim, s.n, self.M, self.F,
+                    s.hourglass_modulus, self.deck.hourglass.coefficient, self.force, self.hourglass_force)
+        if self._has_contact:
+            contact_forces(self.x, s.body, s.contact_candidates, s.n, s.dim, s.contact_allowed, s.contact_distance,
+                           s.contact_stiffness, self._contact_cell, self.force, self.contact_energy)
+
+    def apply_constraints(self):
+        s = self.scene
+        if len(s.constraint_index):
+            self.energy.boundary_work += impose_velocity(self.v, s.mass, s.constraint_index, s.constraint_mask,
+                                                         s.constraint_value)
+
+    def stable_dt(self) -> float:
+        s = self.scene
+        speed = np.sqrt(np.einsum("ij,ij->i", self.v[: s.n], self.v[: s.n]))
+        dt = self.deck.time.cfl * min(np.min(s.h[: s.n] / (s.wave_speed + speed)), s.contact_dt)
+        if self.deck.time.dt is not None:
+            dt = min(dt, self.deck.time.dt)
+        return float(dt)
+
+    def step(self, dt: float):
+        s, n = self.scene, self.scene.n
+        inv_m = (1.0 / s.mass)[:, None]
+        self.v[:n] += 0.5 * dt * self.force * inv_m
+        self.apply_constraints()
+        self.x[:n] += dt * self.v[:n]
+        self.compute_forces()
+        self.v[:n] += 0.5 * dt * self.force * inv_m
+        self.apply_constraints()
+        power = self._power(self.hourglass_force)
+        self.energy.hourglass -= 0.5 * dt * (self._hourglass_power + power)
+        self._hourglass_power = power
+        self.time += dt
+        self.step_count += 1
+
+    def _power(self, f) -> float:
+        return float(np.einsum("ij,ij->", f, self.v[: self.scene.n]))
+
+    def measure_energy(self) -> Energy:
+        s = self.scene
+        e = self.energy
+        e.kinetic = 0.5 * float(np.einsum("i,ij,ij->", s.mass, self.v[: s.n], self.v[: s.n]))
+        e.strain = float(s.volume[: s.n] @ self.strain_energy)
+        e.contact = float(np.sum(self.contact_energy[: s.n]))
+        return e
+
+    def check_finite(self):
+        n = self.scene.n
+        for name, arr in (("velocity", self.v[:n]), ("position", self.x[:n]), ("stress", self.sigma)):
+            bad = ~np.isfinite(arr.reshape(n, -1)).all(axis=1)
+            if bad.any():
+                i = int(np.argmax(bad))
+                raise RunError(f"step {self.step_count} (t = {self.time:.6g} s): {name} of particle {i} "
+                               f"(body '{self.scene.body_names[self.scene.body[i]]}') is not finite")
+
+    # ------------------------------------------------------------------ what output sees
+
+    def stress_voigt(self) -> np.ndarray:
+        return np.stack([self.sigma[:, a, b] for a, b in VOIGT], axis=1)
+
+    def mean_damage(self) -> np.ndarray:
+        s = self.scene
+        counts = np.diff(s.offsets)
+        sums = np.add.reduceat(self.damage, s.offsets[:-1]) if s.n_bonds else np.zeros(s.n)
+        return np.where(counts > 0, sums / np.maximum(counts, 1), 0.0)
+
+    def gauge_value(self, particle: int, quantity: str) -> float:
+        if quantity in _STRESS:
+            a, b = _STRESS[quantity]
+            return float(self.sigma[particle, a, b])
+        kind, axis = quantity.split("_")
+        a = _AXIS[axis]
+        if kind == "velocity":
+            return float(self.v[particle, a])
+        return float(self.x[particle, a] - self.scene.X[particle, a])
+
+
+def run(deck: Deck, output: str | Path | None = None, progress: bool = True, stream=sys.stderr,
+        write: bool = True) -> Result:
+    """Run a deck to its end time; writes HDF5 + XDMF unless `write` is False."""
+    from .io.hdf5 import OutputWriter
+    from .io.progress import Progress
+
+    started = wallclock.perf_counter()
+    sim = Simulation(deck)
+    s = sim.scene
+    end = deck.time.end
+    every = deck.output.every or end / 20.0
+    path = Path(output or deck.output.file)
+
+    gauge_hist = {g.name: {q: [] for q in ["time"] + g.record} for g in s.gauges}
+    energy_keys = ("time", "kinetic", "strain", "contact", "hourglass", "boundary_work", "total")
+    energy_hist = {k: [] for k in energy_keys}
+
+    def record_gauges():
+        for g in s.gauges:
+            h = gauge_hist[g.name]
+            h["time"].append(sim.time)
+            for q in g.record:
+                h[q].append(sim.gauge_value(g.particle, q))
+
+    def record_energy():
+        e = sim.measure_energy()
+        for k in energy_keys:
+            energy_hist[k].append(sim.time if k == "time" else getattr(e, k))
+
+    writer = OutputWriter(path, deck.model_dump_json(by_alias=True), s.body_names, deck.dimension) if write else None
+
+    def snapshot():
+        if writer is None:
+            return
+        x = sim.x[: s.n]
+        writer.write_snapshot(sim.step_count, sim.time, x, sim.v[: s.n], sim.stress_voigt(), sim.mean_damage(),
+                              s.body[: s.n], extra={"displacement": x - s.X[: s.n]})
+        writer.write_checkpoint({"position": x, "velocity": sim.v[: s.n], "damage": sim.damage},
+                                {"time": sim.time, "step": sim.step_count})
+        writer.write_gauges({k: {q: np.asarray(v) for q, v in h.items()} for k, h in gauge_hist.items()})
+        writer.write_energy({k: np.asarray(v) for k, v in energy_hist.items()})
+
+    record_gauges()
+    record_energy()
+    e0 = sim.energy.total
+    snapshot()
+    next_snapshot = every
+    bar = Progress(end, stream=stream, min_seconds=2.0 if progress else float("inf"))
+    status = "completed"
+    try:
+        while sim.time < end * (1 - 1e-12):
+            dt = min(sim.stable_dt(), end - sim.time)
+            sim.step(dt)
+            record_gauges()
+            if sim.step_count % 10 == 0 or sim.time >= end * (1 - 1e-12):
+                record_energy()
+                sim.check_finite()
+            if sim.time >= next_snapshot * (1 - 1e-9):
+                snapshot()
+                next_snapshot += every
+            bar.update(sim.time, sim.step_count)
+    except KeyboardInterrupt:
+        status = "interrupted"
+    except RunError:
+        status = "failed"
+        raise
+    finally:
+        bar.close()
+        if status != "completed":
+            record_energy()
+            snapshot()  # keep the state the run reached
+        e = sim.energy
+        wall = wallclock.perf_counter() - started
+        scale = max(abs(e0), e.kinetic + e.strain, 1e-300)
+        summary = {
+            "status": status,
+            "steps": sim.step_count,
+            "simulated_time": sim.time,
+            "wall_time": wall,
+            "particles": s.n,
+            "bonds": s.n_bonds,
+            "energy_initial": e0,
+            "energy_final": e.total,
+            "boundary_work": e.boundary_work,
+            "energy_drift": (e.total - e.boundary_work - e0) / scale,
+        }
+        if writer is not None:
+            writer.write_summary(summary)
+            writer.close()
+    gauges = {k: {q: np.asarray(v) for q, v in h.items()} for k, h in gauge_hist.items()}
+    energy = {k: np.asarray(v) for k, v in energy_hist.items()}
+    return Result(summary=summary, gauges=gauges, energy=energy, output=path if write else None, state=sim)
+
+
+def format_summary(summary: dict) -> str:
+    return (f"{summary['status']}: {summary['steps']} steps, {summary['simulated_time'] * 1e6:.4g} us simulated "
+            f"in {summary['wall_time']:.2f} s wall; {summary['particles']} particles, {summary['bonds']} bonds; "
+            f"energy {summary['energy_initial']:.6g} -> {summary['energy_final']:.6g} J"
+            + (f" (boundary work {summary['boundary_work']:.4g} J)" if summary["boundary_work"] else "")
+            + f", drift {100 * summary['energy_drift']:+.3f} %")
+
+
+def summary_json(summary: dict) -> str:
+    return json.dumps(summary, indent=2)

@@ -1,0 +1,202 @@
+"""Output layer: HDF5 layout, XDMF readable by meshio, checkpoint, plot, progress."""
+
+import io
+import json
+import xml.etree.ElementTree as ET
+
+import h5py
+import numpy as np
+import pytest
+
+from sphdmg.io.hdf5 import OutputWriter, read_checkpoint
+from sphdmg.io.plot import plot_gauges
+from sphdmg.io.progress import Progress
+from sphdmg.io.xdmf import write_xdmf
+
+N = 10
+TIMES = [0.0, 1.5e-6, 3.0e-6]
+STEPS = [0, 150, 300]
+DECK = {"title": "Flyer plate test", "end_time": 3e-6}
+
+
+def _snapshot(k):
+    rng = np.random.default_rng(k)
+    return {
+        "position": np.column_stack([rng.random((N, 2)), np.zeros(N)]),  # 2D, padded
+        "velocity": rng.normal(size=(N, 3)),
+        "stress_voigt": rng.normal(size=(N, 6)) * 1e9,
+        "damage": rng.random(N),
+        "body": (np.arange(N) >= 6).astype(np.int64),  # writer must store int32
+        "extra": {"density": 2700.0 + rng.random(N), "neighbours": np.arange(N, dtype=np.int32)},
+    }
+
+
+@pytest.fixture
+def result(tmp_path):
+    path = tmp_path / "run.h5"
+    snaps = [_snapshot(k) for k in range(3)]
+    t = np.linspace(0, 3e-6, 31)
+    gauges = {
+        "front": {"time": t, "stress_xx": -5e9 * np.sin(t / 3e-6), "velocity_x": 100 * t / 3e-6},
+        "back": {"time": t, "stress_xx": -2e9 * np.sin(t / 3e-6), "velocity_x": 50 * t / 3e-6},
+    }
+    energy = {"time": t, "kinetic": 1 - t, "strain": t, "total": np.ones_like(t)}
+    with OutputWriter(path, json.dumps(DECK), ["flyer", "target"], 2) as out:
+        for k, s in enumerate(snaps):
+            out.write_snapshot(STEPS[k], TIMES[k], s["position"], s["velocity"],
+                               s["stress_voigt"], s["damage"], s["body"], extra=s["extra"])
+        out.write_gauges({"front": {"time": t[:5], "stress_xx": t[:5]}})  # rewritten below
+        out.write_gauges(gauges)
+        out.write_energy(energy)
+        out.write_checkpoint({"x": np.ones((N, 3))}, {"step": 1})  # replaced below
+        out.write_checkpoint({"position": snaps[-1]["position"], "state/eps_p": np.arange(N) * 0.1},
+                             {"step": 300, "time": 3e-6, "tag": "end"})
+        out.write_summary({"steps": 300, "wall_seconds": 1.25})
+    return path, snaps, gauges, energy
+
+
+def test_hdf5_layout(result):
+    path, snaps, gauges, energy = result
+    with h5py.File(path, "r") as f:
+        assert json.loads(f.attrs["deck"]) == DECK
+        assert json.loads(f.attrs["body_names"]) == ["flyer", "target"]
+        assert f.attrs["dimension"] == 2
+        assert sorted(f["snapshots"]) == ["000000", "000001", "000002"]
+        for k, s in enumerate(snaps):
+            g = f[f"snapshots/{k:06d}"]
+            assert g.attrs["time"] == TIMES[k] and g.attrs["step"] == STEPS[k]
+            assert set(g) == {"position", "velocity", "stress", "damage", "body",
+                              "density", "neighbours"}
+            for name, shape in [("position", (N, 3)), ("velocity", (N, 3)),
+                                ("stress", (N, 6)), ("damage", (N,))]:
+                assert g[name].shape == shape and g[name].dtype == np.float64
+            assert g["body"].dtype == np.int32
+            np.testing.assert_array_equal(g["position"][()], s["position"])
+            np.testing.assert_array_equal(g["stress"][()], s["stress_voigt"])
+            np.testing.assert_array_equal(g["body"][()], s["body"])
+            np.testing.assert_array_equal(g["density"][()], s["extra"]["density"])
+        for name, series in gauges.items():
+            assert set(f[f"gauges/{name}"]) == set(series)
+            for q, values in series.items():
+                np.testing.assert_array_equal(f[f"gauges/{name}/{q}"][()], values)
+        assert set(f["energy"]) == set(energy)
+        np.testing.assert_array_equal(f["energy/total"][()], energy["total"])
+        assert set(f["checkpoint"]) == {"position", "state"}  # the first one is gone
+        assert dict(f["summary"].attrs) == {"steps": 300, "wall_seconds": 1.25}
+
+
+def test_snapshot_shape_is_checked(tmp_path):
+    with OutputWriter(tmp_path / "bad.h5", "{}", ["a"], 3) as out:
+        with pytest.raises(ValueError, match="position"):
+            out.write_snapshot(0, 0.0, np.zeros((N, 2)), np.zeros((N, 3)), np.zeros((N, 6)),
+                               np.zeros(N), np.zeros(N))
+
+
+def test_xdmf_read_by_meshio(result):
+    meshio = pytest.importorskip("meshio")
+    path, snaps, _, _ = result
+    xdmf = path.with_suffix(".xdmf")
+    assert xdmf.exists()
+    # Regenerating from the closed file gives the same document.
+    before = xdmf.read_text()
+    assert write_xdmf(path) == xdmf and xdmf.read_text() == before
+
+    with meshio.xdmf.TimeSeriesReader(xdmf) as reader:
+        points, cells = reader.read_points_cells()
+        np.testing.assert_array_equal(points, snaps[0]["position"])
+        assert cells[0].type == "vertex" and len(cells[0].data) == N
+        assert reader.num_steps == 3
+        for k, s in enumerate(snaps):
+            t, point_data, _ = reader.read_data(k)
+            assert t == TIMES[k]
+            np.testing.assert_array_equal(point_data["position"], s["position"])
+            np.testing.assert_array_equal(point_data["velocity"], s["velocity"])
+            np.testing.assert_array_equal(point_data["stress"], s["stress_voigt"])
+            np.testing.assert_array_equal(point_data["damage"], s["damage"])
+            np.testing.assert_array_equal(point_data["body"], s["body"])
+            np.testing.assert_array_equal(point_data["density"], s["extra"]["density"])
+
+
+def test_xdmf_structure(result):
+    path, _, _, _ = result
+    root = ET.parse(path.with_suffix(".xdmf")).getroot()
+    assert root.tag == "Xdmf" and root.get("Version").startswith("3")
+    grids = root.findall("Domain/Grid/Grid")
+    assert len(grids) == 3
+    for k, grid in enumerate(grids):
+        geometry = grid.find("Geometry")
+        assert geometry.get("GeometryType") == "XYZ"
+        assert geometry.find("DataItem").text.strip() == f"run.h5:/snapshots/{k:06d}/position"
+        attrs = {a.get("Name"): a for a in grid.findall("Attribute")}
+        assert attrs["stress"].get("AttributeType") == "Tensor6"
+        assert attrs["velocity"].get("AttributeType") == "Vector"
+        assert attrs["damage"].get("AttributeType") == "Scalar"
+        assert attrs["body"].find("DataItem").get("NumberType") == "Int"
+        assert all(a.get("Center") == "Node" for a in attrs.values())
+    topology = grids[0].find("Topology")
+    assert topology.get("TopologyType") == "Polyvertex"
+    assert topology.get("NumberOfElements") == str(N)
+
+
+def test_checkpoint_round_trip(result):
+    path, snaps, _, _ = result
+    arrays, attrs = read_checkpoint(path)
+    assert set(arrays) == {"position", "state/eps_p"}
+    np.testing.assert_array_equal(arrays["position"], snaps[-1]["position"])
+    np.testing.assert_array_equal(arrays["state/eps_p"], np.arange(N) * 0.1)
+    assert attrs == {"step": 300, "time": 3e-6, "tag": "end"}
+
+
+def test_read_checkpoint_missing(tmp_path):
+    path = tmp_path / "nockpt.h5"
+    with OutputWriter(path, "{}", ["a"], 1):
+        pass
+    with pytest.raises(ValueError, match="checkpoint"):
+        read_checkpoint(path)
+
+
+def test_plot_gauges(result, tmp_path):
+    path, _, gauges, _ = result
+    t = gauges["front"]["time"]
+    png = plot_gauges(path, tmp_path / "stress.png",
+                      reference={"analytic": (t, -4e9 * np.ones_like(t))})
+    assert png.stat().st_size > 1000
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert plot_gauges(path, tmp_path / "v.png", quantity="velocity_x").stat().st_size > 1000
+    with pytest.raises(ValueError, match="stress_yy"):
+        plot_gauges(path, tmp_path / "none.png", quantity="stress_yy")
+
+
+def test_progress_silent_for_short_run():
+    stream = io.StringIO()
+    bar = Progress(1e-5, stream=stream, min_seconds=60.0)
+    for i in range(100):
+        bar.update(i * 1e-7, i)
+    bar.close()
+    assert stream.getvalue() == ""
+
+
+def test_progress_plain_lines_when_not_a_tty():
+    stream = io.StringIO()
+    bar = Progress(1e-5, stream=stream, min_seconds=0.0)
+    for i in range(101):
+        bar.update(i * 1e-7, i)
+    bar.close()
+    lines = stream.getvalue().splitlines()
+    assert 1 <= len(lines) <= 11 and "\r" not in stream.getvalue()
+    assert "step 0" in lines[0] and "100.0 %" in lines[-1]
+
+
+def test_progress_redraws_on_a_tty():
+    class Tty(io.StringIO):
+        def isatty(self):
+            return True
+
+    stream = Tty()
+    bar = Progress(1e-5, stream=stream, min_seconds=0.0)
+    for i in range(1000):  # fast loop: throttled to very few frames
+        bar.update(i * 1e-8, i)
+    bar.close()
+    text = stream.getvalue()
+    assert text.startswith("\r[") and text.endswith("\n") and text.count("\r") <= 5
+    assert "step 999" in text  # close() draws the final state
