@@ -1,0 +1,127 @@
+"""The command line: parses, calls, prints; no physics here.
+
+Exit codes (DESIGN §6): 0 success, 2 invalid input (the message names the field
+path and what was expected, no traceback), 1 a run that failed (which step,
+which particle, which quantity; the state reached is saved).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from . import __version__
+
+EXIT_OK, EXIT_FAILED, EXIT_INVALID = 0, 1, 2
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):
+        self.print_usage(sys.stderr)
+        print(f"error: {message}", file=sys.stderr)
+        sys.exit(EXIT_INVALID)
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="sphdmg", description="Total-Lagrangian SPH for solids under impact, damage on bonds.")
+    p.add_argument("--version", action="version", version=f"sphdmg {__version__}")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    r = sub.add_parser("run", help="run a deck")
+    r.add_argument("deck")
+    r.add_argument("-o", "--output", help="HDF5 output file (default: the deck's output.file)")
+    r.add_argument("--set", action="append", default=[], metavar="PATH=VALUE",
+                   help="override a deck field, e.g. --set time.end='2 us' (repeatable)")
+    r.add_argument("--plot", action="store_true", help="also write a PNG of the gauge histories beside the output")
+    r.add_argument("--threads", type=int, help="numba threads (default: all cores)")
+    r.add_argument("--quiet", action="store_true", help="no progress bar")
+
+    v = sub.add_parser("validate", help="check a deck and print what it builds")
+    v.add_argument("deck")
+    v.add_argument("--set", action="append", default=[], metavar="PATH=VALUE")
+
+    s = sub.add_parser("schema", help="write the deck JSON Schema")
+    s.add_argument("-o", "--output-dir", default="schemas", help="directory for deck.schema.json (default: schemas)")
+
+    pl = sub.add_parser("plot", help="PNG of the gauge histories of an output file")
+    pl.add_argument("h5")
+    pl.add_argument("-o", "--output", help="PNG file (default: beside the HDF5)")
+    pl.add_argument("--quantity", default="stress_xx")
+    return p
+
+
+def _fail(message: str, code: int) -> int:
+    print(message, file=sys.stderr)
+    return code
+
+
+def _cmd_validate(args) -> int:
+    from .deck.load import load_deck
+    from .setup.scene import build_scene
+
+    deck = load_deck(args.deck, args.set)
+    scene = build_scene(deck)
+    bodies = ", ".join(f"{name} ({int((scene.body[: scene.n] == b).sum())})" for b, name in enumerate(scene.body_names))
+    print(f"{args.deck}: valid. {deck.dimension}D, {scene.n} particles [{bodies}], "
+          f"{scene.n_total - scene.n} ghosts, {scene.n_bonds} bonds")
+    return EXIT_OK
+
+
+def _cmd_run(args) -> int:
+    from .deck.load import load_deck
+    from .simulation import RunError, format_summary, run
+
+    deck = load_deck(args.deck, args.set, output=args.output)
+    if args.threads:
+        import numba
+
+        numba.set_num_threads(max(1, min(args.threads, numba.config.NUMBA_NUM_THREADS)))
+    try:
+        result = run(deck, progress=not args.quiet)
+    except RunError as exc:
+        return _fail(f"run failed: {exc}; the state reached is in {deck.output.file}", EXIT_FAILED)
+    print(format_summary(result.summary))
+    print(f"output: {result.output} (+ {result.output.with_suffix('.xdmf').name})")
+    if args.plot and result.gauges:
+        from .io.plot import plot_gauges
+
+        png = plot_gauges(result.output, result.output.with_name(result.output.stem + "_gauges.png"))
+        print(f"gauge plot: {png}")
+    return EXIT_OK if result.summary["status"] == "completed" else EXIT_FAILED
+
+
+def _cmd_schema(args) -> int:
+    from .deck.schema import write_schema
+
+    path = write_schema(Path(args.output_dir))
+    print(f"wrote {path}")
+    return EXIT_OK
+
+
+def _cmd_plot(args) -> int:
+    from .io.plot import plot_gauges
+
+    h5 = Path(args.h5)
+    if not h5.exists():
+        return _fail(f"error: h5: no such file '{h5}'", EXIT_INVALID)
+    out = Path(args.output) if args.output else h5.with_name(h5.stem + "_gauges.png")
+    try:
+        print(f"gauge plot: {plot_gauges(h5, out, quantity=args.quantity)}")
+    except ValueError as exc:
+        return _fail(f"error: --quantity: {exc}", EXIT_INVALID)
+    return EXIT_OK
+
+
+_COMMANDS = {"run": _cmd_run, "validate": _cmd_validate, "schema": _cmd_schema, "plot": _cmd_plot}
+
+
+def main(argv: list[str] | None = None) -> int:
+    from .deck.load import DeckError
+
+    args = _parser().parse_args(argv)
+    try:
+        return _COMMANDS[args.command](args)
+    except DeckError as exc:
+        return _fail(str(exc), EXIT_INVALID)
+
