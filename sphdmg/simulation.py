@@ -17,10 +17,10 @@ import numpy as np
 
 from .core.boundaries import impose_velocity, mirror_kinematics, mirror_tensor
 from .core.contact import contact_forces
-from .core.forces import bond_forces
+from .core.forces import bond_forces, hourglass_stiffness
 from .core.kinematics import correction, deformation_and_stress
 from .deck.models import Deck
-from .setup.scene import Scene, build_scene
+from .setup.scene import SPRING_SAFETY, Scene, build_scene
 
 VOIGT = ((0, 0), (1, 1), (2, 2), (1, 2), (0, 2), (0, 1))
 _STRESS = {"stress_xx": (0, 0), "stress_yy": (1, 1), "stress_zz": (2, 2), "stress_yz": (1, 2), "stress_xz": (0, 2), "stress_xy": (0, 1)}
@@ -78,6 +78,7 @@ class Simulation:
         self._hourglass_power = 0.0
         self._has_contact = len(s.contact_candidates) > 0
         self._contact_cell = float(np.max(s.contact_distance)) if self._has_contact else 0.0
+        self.spring_dt = min(s.contact_dt, self._hourglass_dt())
         self.update_correction()
         self.apply_constraints()
         self.compute_forces()
@@ -115,10 +116,23 @@ class Simulation:
             self.energy.boundary_work += impose_velocity(self.v, s.mass, s.constraint_index, s.constraint_mask,
                                                          s.constraint_value)
 
+    def _hourglass_dt(self) -> float:
+        s = self.scene
+        coefficient = self.deck.hourglass.coefficient
+        if coefficient == 0.0:
+            return np.inf
+        k = np.zeros(s.n)
+        hourglass_stiffness(s.X, s.volume, s.offsets, s.neighbours, s.h, s.dim, s.n, s.hourglass_modulus, coefficient, k)
+        # Gershgorin bound of the springs' highest frequency, for each particle
+        omega = np.sqrt(2.0 * np.max(k / s.mass))
+        return SPRING_SAFETY * 2.0 / omega
+
     def stable_dt(self) -> float:
+        """CFL on the wave speed, and a fixed fraction of the stability limit of the
+        stiffest penalty spring (contact, hourglass), whichever is smaller."""
         s = self.scene
         speed = np.sqrt(np.einsum("ij,ij->i", self.v[: s.n], self.v[: s.n]))
-        dt = self.deck.time.cfl * min(np.min(s.h[: s.n] / (s.wave_speed + speed)), s.contact_dt)
+        dt = min(self.deck.time.cfl * np.min(s.h[: s.n] / (s.wave_speed + speed)), self.spring_dt)
         if self.deck.time.dt is not None:
             dt = min(dt, self.deck.time.dt)
         return float(dt)

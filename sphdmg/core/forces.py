@@ -58,3 +58,17 @@ def bond_forces(x, X, volume, offsets, neighbours, damage, h, dim, n, M, F,
         hourglass_force[i, 0] = q0
         hourglass_force[i, 1] = q1
         hourglass_force[i, 2] = q2
+
+
+@jit
+def hourglass_stiffness(X, volume, offsets, neighbours, h, dim, n, hourglass_modulus, hourglass_coefficient, out):
+    """Sum of the hourglass spring stiffnesses of each real particle (for the time step)."""
+    for i in range(n):
+        s = 0.0
+        for k in range(offsets[i], offsets[i + 1]):
+            j = neighbours[k]
+            d0, d1, d2 = X[j, 0] - X[i, 0], X[j, 1] - X[i, 1], X[j, 2] - X[i, 2]
+            r0sq = d0 * d0 + d1 * d1 + d2 * d2
+            s += (hourglass_coefficient * 0.5 * (hourglass_modulus[i] + hourglass_modulus[j])
+                  * volume[i] * volume[j] * w(np.sqrt(r0sq), h[i], dim) / r0sq)
+        out[i] = s

@@ -208,12 +208,31 @@ class LinearVelocity(Model):
     component: int | None = Field(None, ge=0, le=2)
 
 
+class CantileverModeVelocity(Model):
+    """The first bending mode of a cantilever clamped at `clamp` along `axis`, as the
+    velocity of `component`: the oscillating-plate test (Gray, Monaghan & Swift 2001).
+    Zero at the clamp and behind it, `tip_velocity` at `clamp + length`."""
+
+    type: Literal["cantilever_mode"]
+    axis: int = Field(0, ge=0, le=2)
+    component: int = Field(1, ge=0, le=2)
+    clamp: Length
+    length: PositiveLength
+    tip_velocity: Velocity
+
+
 def _velocity_kind(value):
-    return "linear" if isinstance(value, (dict, LinearVelocity)) else "vector"
+    if isinstance(value, dict):
+        return value.get("type", "linear")
+    return value.type if isinstance(value, BaseModel) else "vector"
 
 
 InitialVelocity = Annotated[
-    Union[Annotated[VelocityVector, Tag("vector")], Annotated[LinearVelocity, Tag("linear")]],
+    Union[
+        Annotated[VelocityVector, Tag("vector")],
+        Annotated[LinearVelocity, Tag("linear")],
+        Annotated[CantileverModeVelocity, Tag("cantilever_mode")],
+    ],
     Discriminator(_velocity_kind),
 ]
 

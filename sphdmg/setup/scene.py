@@ -18,6 +18,8 @@ from ..deck.load import DeckError
 from ..materials.elastic import isotropic_stiffness, orthotropic_stiffness
 from . import geometry as geo
 
+SPRING_SAFETY = 0.5  # fraction of 2 / omega of a penalty spring taken as its time-step bound
+
 
 @dataclass
 class Gauge:
@@ -54,7 +56,7 @@ class Scene:
     contact_allowed: np.ndarray  # (n_bodies, n_bodies) bool
     contact_distance: np.ndarray  # (n_bodies, n_bodies)
     contact_stiffness: np.ndarray  # (n_bodies, n_bodies)
-    contact_dt: float  # time-step bound from the stiffest contact spring
+    contact_dt: float  # time-step bound from the stiffest contact spring (with SPRING_SAFETY)
     gauges: list[Gauge] = field(default_factory=list)
 
     @property
@@ -90,6 +92,11 @@ def _initial_velocity(body: m.Body, X: np.ndarray, dim: int) -> np.ndarray:
         s = (X[:, a] - lo[a]) / (hi[a] - lo[a])
         comp = spec.axis if spec.component is None else spec.component
         v[:, comp] = spec.from_ + s * (spec.to - spec.from_)
+    elif isinstance(spec, m.CantileverModeVelocity):
+        from ..analysis.plate import cantilever_mode
+
+        x = (X[:, spec.axis] - spec.clamp) / spec.length
+        v[:, spec.component] = spec.tip_velocity * cantilever_mode(x)
     return v
 
 
@@ -284,7 +291,7 @@ def _contact(deck: m.Deck, names, body_id, volume, mass, mat_data, material_name
                 m_min = min(mass[body_id[: len(mass)] == a].min(), mass[body_id[: len(mass)] == b].min())
                 springs = 2 ** (dim - 1)  # neighbours one particle can press on at once
                 omega = np.sqrt(springs * k * 2.0 / m_min)
-                dt = min(dt, 2.0 / omega)
+                dt = min(dt, SPRING_SAFETY * 2.0 / omega)
     candidates = np.nonzero(np.any(allowed, axis=1)[body_id])[0].astype(np.int64)
     return dict(contact_candidates=candidates, contact_allowed=allowed, contact_distance=distance,
                 contact_stiffness=stiffness, contact_dt=float(dt))
