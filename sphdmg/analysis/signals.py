@@ -9,32 +9,69 @@ from __future__ import annotations
 import numpy as np
 
 
-def zero_crossings(t, y, direction: int = 0) -> np.ndarray:
-    """Times at which the sampled signal y(t) crosses zero, linearly interpolated.
+def zero_crossings(t, y, direction: int = 0, band: float = 0.0) -> np.ndarray:
+    """Times at which the sampled signal y(t) crosses zero.
 
-    `direction` > 0 keeps upward crossings only, < 0 downward only, 0 both. A
-    sample that is exactly zero counts once (as the crossing of the sign change
-    around it); a signal that touches zero without changing sign does not cross.
+    `direction` > 0 keeps upward crossings only, < 0 downward only, 0 both.
+
+    With `band` = 0 every sign change is a crossing, its time linearly
+    interpolated between the two samples around it (samples exactly at zero are
+    skipped, so a signal that touches zero without changing sign does not cross).
+
+    With `band` > 0 the signal is read with hysteresis, for histories carrying
+    small high-frequency noise (an SPH gauge does: higher modes and the lattice's
+    own ringing) that would otherwise cross zero several times at each crossing:
+    a crossing is counted only when the signal travels from below
+    ``-band * max|y|`` to above ``+band * max|y|`` (or back), and its time is
+    the zero of a least-squares straight line through the samples of that
+    passage that lie inside the band. Start and end of the history inside the
+    band (no complete passage) give no crossing.
     """
     t = np.asarray(t, float)
     y = np.asarray(y, float)
     if t.shape != y.shape or t.ndim != 1:
         raise ValueError("t and y must be 1-D arrays of the same length")
-    keep = y != 0.0
-    tt, yy = t[keep], y[keep]
-    if len(yy) < 2:
+    if band < 0 or band >= 1:
+        raise ValueError(f"band is a fraction of max|y| in [0, 1), got {band}")
+    if band == 0.0:
+        keep = y != 0.0
+        tt, yy = t[keep], y[keep]
+        if len(yy) < 2:
+            return np.zeros(0)
+        s = np.sign(yy)
+        k = np.nonzero(s[:-1] != s[1:])[0]
+        if direction > 0:
+            k = k[s[k] < 0]
+        elif direction < 0:
+            k = k[s[k] > 0]
+        t0, t1, y0, y1 = tt[k], tt[k + 1], yy[k], yy[k + 1]
+        return t0 - y0 * (t1 - t0) / (y1 - y0)
+
+    thr = band * float(np.max(np.abs(y))) if len(y) else 0.0
+    if thr == 0.0:
         return np.zeros(0)
-    s = np.sign(yy)
-    k = np.nonzero(s[:-1] != s[1:])[0]
-    if direction > 0:
-        k = k[s[k] < 0]
-    elif direction < 0:
-        k = k[s[k] > 0]
-    t0, t1, y0, y1 = tt[k], tt[k + 1], yy[k], yy[k + 1]
-    return t0 - y0 * (t1 - t0) / (y1 - y0)
+    # state of each sample: +1 above the band, -1 below, 0 inside
+    state = np.where(y >= thr, 1, np.where(y <= -thr, -1, 0))
+    outside = np.nonzero(state)[0]
+    out = []
+    for a, b in zip(outside[:-1], outside[1:]):
+        if state[a] == state[b]:
+            continue  # left the band on the side it entered (or never entered it)
+        up = state[b] > 0
+        if (direction > 0 and not up) or (direction < 0 and up):
+            continue
+        inside = np.arange(a + 1, b)
+        if len(inside) >= 2:
+            slope, icept = np.polyfit(t[inside], y[inside], 1)
+            tc = -icept / slope if slope != 0.0 else 0.5 * (t[a] + t[b])
+            tc = min(max(tc, t[a]), t[b])
+        else:  # jumped across the band in one or two samples
+            tc = t[a] - y[a] * (t[b] - t[a]) / (y[b] - y[a])
+        out.append(tc)
+    return np.array(out)
 
 
-def period_from_crossings(t, y, direction: int = 0) -> float:
+def period_from_crossings(t, y, direction: int = 0, band: float = 0.0) -> float:
     """Mean period of an oscillating signal from its zero crossings.
 
     With both directions (the default) the period is measured between every
@@ -42,9 +79,10 @@ def period_from_crossings(t, y, direction: int = 0) -> float:
     constant offset of the signal (which shifts up and down crossings in
     opposite senses) cancels; at least three crossings, i.e. one full period,
     are needed. With one direction, consecutive crossings are a period apart
-    and at least two are needed. Raises ValueError when there are too few.
+    and at least two are needed. `band`: see `zero_crossings`. Raises
+    ValueError when there are too few crossings.
     """
-    tc = zero_crossings(t, y, direction)
+    tc = zero_crossings(t, y, direction, band)
     step = 2 if direction == 0 else 1
     if len(tc) < step + 1:
         raise ValueError(f"{len(tc)} zero crossing(s): need {step + 1} to measure a full period")

@@ -21,6 +21,7 @@ from pydantic import (
     BeforeValidator,
     ConfigDict,
     Field,
+    Strict,
     WithJsonSchema,
     field_validator,
     model_validator,
@@ -75,9 +76,19 @@ Number = quantity("dimensionless")
 Vector = list[Length]
 VelocityVector = list[Velocity]
 
+# plain numbers: strict, so that `true` or "0.3" is an error as in the schema, not 1.0 or 0.3
+Real = Annotated[float, Strict()]
+Integer = Annotated[int, Strict()]
+
+
+def _not_bool(value):
+    if isinstance(value, bool):
+        raise PydanticCustomError("bool_type", "expected a number, got {value}", {"value": str(value).lower()})
+    return value
+
 
 class Model(BaseModel):
-    model_config = ConfigDict(extra="forbid", populate_by_name=True)
+    model_config = ConfigDict(extra="forbid", populate_by_name=True, allow_inf_nan=False)
 
 
 # ---------------------------------------------------------------- kernel and time
@@ -85,17 +96,17 @@ class Model(BaseModel):
 
 class Kernel(Model):
     type: Literal["cubic_spline"] = "cubic_spline"
-    h_factor: float = Field(1.3, gt=0.5, le=3.0, description="smoothing length h = h_factor x spacing (paper: 1.3)")
+    h_factor: Real = Field(1.3, gt=0.5, le=3.0, description="smoothing length h = h_factor x spacing (paper: 1.3)")
 
 
 class Time(Model):
     end: PositiveTime = Field(description="simulated end time")
-    cfl: float = Field(0.3, gt=0, le=1.0, description="dt = cfl * min h / (c + |v|)")
+    cfl: Real = Field(0.3, gt=0, le=1.0, description="dt = cfl * min h / (c + |v|)")
     dt: quantity("time", gt=0) | None = Field(None, description="fixed time step instead of the CFL estimate (still capped by it)")
 
 
 class Hourglass(Model):
-    coefficient: float = Field(
+    coefficient: Real = Field(
         10.0, ge=0, description="Ganzenmueller hourglass control: penalty on the bond mismatch F X_ij - x_ij (0: off)"
     )
 
@@ -109,7 +120,7 @@ class LinearElastic(Model):
     model: Literal["linear_elastic"]
     density: PositiveDensity
     youngs_modulus: PositivePressure
-    poisson_ratio: float = Field(gt=-1.0, lt=0.5)
+    poisson_ratio: Real = Field(gt=-1.0, lt=0.5)
     notes: str | None = None
 
 
@@ -124,9 +135,9 @@ class OrthotropicElastic(Model):
     g12: PositivePressure
     g13: PositivePressure
     g23: PositivePressure
-    nu12: float
-    nu13: float
-    nu23: float
+    nu12: Real
+    nu13: Real
+    nu23: Real
     notes: str | None = None
 
     @model_validator(mode="after")
@@ -180,8 +191,8 @@ class Laminate(Model):
     max: Vector
     stacking: list[Angle] = Field(min_length=1, description="ply angles in degrees, from the lowest ply up")
     ply_thickness: PositiveLength
-    normal_axis: int = Field(2, ge=0, le=2)
-    reference_axis: int = Field(0, ge=0, le=2)
+    normal_axis: Integer = Field(2, ge=0, le=2)
+    reference_axis: Integer = Field(0, ge=0, le=2)
 
 
 Geometry = Annotated[Union[Box, Cylinder, Sphere, Laminate], Field(discriminator="type")]
@@ -202,10 +213,10 @@ class LinearVelocity(Model):
     coordinate `axis`, from `from` at the body's lowest extent to `to` at its highest."""
 
     type: Literal["linear"]
-    axis: int = Field(ge=0, le=2)
+    axis: Integer = Field(ge=0, le=2)
     from_: Velocity = Field(alias="from")
     to: Velocity
-    component: int | None = Field(None, ge=0, le=2)
+    component: Integer | None = Field(None, ge=0, le=2)
 
 
 class CantileverModeVelocity(Model):
@@ -214,17 +225,19 @@ class CantileverModeVelocity(Model):
     Zero at the clamp and behind it, `tip_velocity` at `clamp + length`."""
 
     type: Literal["cantilever_mode"]
-    axis: int = Field(0, ge=0, le=2)
-    component: int = Field(1, ge=0, le=2)
+    axis: Integer = Field(0, ge=0, le=2)
+    component: Integer = Field(1, ge=0, le=2)
     clamp: Length
     length: PositiveLength
     tip_velocity: Velocity
 
 
 def _velocity_kind(value):
+    if isinstance(value, BaseModel):
+        return value.type
     if isinstance(value, dict):
-        return value.get("type", "linear")
-    return value.type if isinstance(value, BaseModel) else "vector"
+        return value.get("type")
+    return "vector" if isinstance(value, (list, tuple)) else None
 
 
 InitialVelocity = Annotated[
@@ -233,15 +246,19 @@ InitialVelocity = Annotated[
         Annotated[LinearVelocity, Tag("linear")],
         Annotated[CantileverModeVelocity, Tag("cantilever_mode")],
     ],
-    Discriminator(_velocity_kind),
+    Discriminator(
+        _velocity_kind,
+        custom_error_type="velocity_kind",
+        custom_error_message="expected a list of components, or an object with type 'linear' or 'cantilever_mode'",
+    ),
 ]
 
 
 class MaterialAxes(Model):
     """Material axes of an orthotropic body: `a` (fibre) and `b`; `c = a x b`."""
 
-    a: list[float]
-    b: list[float]
+    a: list[Real]
+    b: list[Real]
 
     @model_validator(mode="after")
     def _orthogonal(self):
@@ -269,7 +286,7 @@ class Body(Model):
 class Symmetry(Model):
     type: Literal["symmetry"]
     point: Vector
-    normal: list[float]
+    normal: list[Real]
 
 
 class Fixed(Model):
@@ -290,8 +307,8 @@ Boundary = Annotated[Union[Symmetry, Fixed, PrescribedVelocity], Field(discrimin
 
 class Contact(Model):
     bodies: list[str] = Field(min_length=2, description="every pair of these bodies may touch")
-    distance_factor: float = Field(1.0, gt=0, description="contact distance = factor x mean spacing of the pair")
-    stiffness_factor: float = Field(1.0, gt=0, description="penalty stiffness relative to one spacing of the softer body")
+    distance_factor: Real = Field(1.0, gt=0, description="contact distance = factor x mean spacing of the pair")
+    stiffness_factor: Real = Field(1.0, gt=0, description="penalty stiffness relative to one spacing of the softer body")
 
 
 GaugeQuantity = Literal[
@@ -318,7 +335,7 @@ class Deck(Model):
     schema_: str | None = Field(None, alias="$schema")
     title: str
     notes: str | None = None
-    dimension: Literal[1, 2, 3]
+    dimension: Annotated[Literal[1, 2, 3], BeforeValidator(_not_bool)]
     kernel: Kernel = Kernel()
     time: Time
     hourglass: Hourglass = Hourglass()

@@ -1,0 +1,56 @@
+"""Conservation: linear momentum to round-off in an impact (pairwise antisymmetric
+bond and contact forces), total energy within 0.5 % over an elastic run
+without artificial viscosity."""
+
+import numpy as np
+import pytest
+
+from conftest import deck_from, example
+from sphdmg.simulation import Simulation, run
+
+
+def _impact_3d(spacing=1e-3, hourglass=10.0):
+    return deck_from({
+        "title": "3D elastic cube on a plate, momentum and energy", "dimension": 3,
+        "time": {"end": "4 us"}, "hourglass": {"coefficient": hourglass},
+        "materials": {"steel": {"model": "linear_elastic", "density": 7850, "youngs_modulus": "200 GPa", "poisson_ratio": 0.3},
+                      "al": {"model": "linear_elastic", "density": 2700, "youngs_modulus": "70 GPa", "poisson_ratio": 0.33}},
+        "bodies": {
+            "cube": {"material": "steel", "spacing": spacing, "velocity": [20.0, -5.0, 200.0],
+                     "geometry": {"type": "box", "min": [-0.003, -0.003, -0.006], "max": [0.003, 0.003, 0.0]}},
+            "plate": {"material": "al", "spacing": spacing,
+                      "geometry": {"type": "box", "min": [-0.006, -0.006, 0.0], "max": [0.006, 0.006, 0.004]}},
+        },
+        "contact": [{"bodies": ["cube", "plate"]}],
+    })
+
+
+def _momentum(sim):
+    n = sim.scene.n
+    return sim.scene.mass @ sim.v[:n]
+
+
+@pytest.mark.parametrize("deck", ["1d", "3d"])
+def test_linear_momentum_is_conserved_to_round_off(deck):
+    d = deck_from(example("elastic_bar_impact_1d.json")) if deck == "1d" else _impact_3d()
+    sim = Simulation(d)
+    p0 = _momentum(sim)
+    scale = sim.scene.mass @ np.linalg.norm(sim.v[: sim.scene.n], axis=1)
+    touched = 0.0
+    while sim.time < d.time.end:
+        sim.step(sim.stable_dt())
+        touched = max(touched, sim.contact_energy.sum())
+    assert touched > 0, "the bodies must be in contact for the test to mean anything"
+    drift = np.abs(_momentum(sim) - p0).max() / scale
+    assert drift < 1e-12, f"momentum drift {drift:.2e} of the total |p|"
+
+
+@pytest.mark.parametrize("deck", ["1d", "3d"])
+def test_total_energy_drift_below_half_a_percent(deck):
+    d = deck_from(example("elastic_bar_impact_1d.json")) if deck == "1d" else _impact_3d()
+    r = run(d, write=False, progress=False)
+    e = r.energy
+    total = e["total"] - e["boundary_work"]
+    drift = np.abs(total - total[0]).max() / total[0]
+    assert e["contact"].max() > 0 and e["strain"].max() > 0.1 * total[0], "the run must exchange energy"
+    assert drift <= 5e-3, f"largest energy excursion {100 * drift:.3f} %"
