@@ -58,9 +58,10 @@ def _fail(message: str, code: int) -> int:
 
 def _cmd_validate(args) -> int:
     from .deck.load import load_deck
-    from .setup.scene import build_scene
 
     deck = load_deck(args.deck, args.set)
+    from .setup.scene import build_scene  # after the deck: a bad deck is reported without loading the solver
+
     scene = build_scene(deck)
     bodies = ", ".join(f"{name} ({int((scene.body[: scene.n] == b).sum())})" for b, name in enumerate(scene.body_names))
     print(f"{args.deck}: valid. {deck.dimension}D, {scene.n} particles [{bodies}], "

@@ -37,11 +37,12 @@ class Energy:
     strain: float = 0.0
     contact: float = 0.0
     hourglass: float = 0.0  # work absorbed by the hourglass springs
+    viscous: float = 0.0  # work dissipated by artificial viscosity
     boundary_work: float = 0.0  # work done on the body by imposed velocities
 
     @property
     def total(self) -> float:
-        return self.kinetic + self.strain + self.contact + self.hourglass
+        return self.kinetic + self.strain + self.contact + self.hourglass + self.viscous
 
 
 @dataclass
@@ -66,16 +67,20 @@ class Simulation:
         self.supported = np.zeros(nt, np.bool_)
         self.F = np.zeros((nt, 3, 3))
         self.F[:] = np.eye(3)
+        self.J = np.ones(nt)
         self.M = np.zeros((nt, 3, 3))
         self.sigma = np.zeros((n, 3, 3))
         self.strain_energy = np.zeros(n)
         self.force = np.zeros((n, 3))
         self.hourglass_force = np.zeros((n, 3))
+        self.viscous_force = np.zeros((n, 3))
+        visc = deck.viscosity
+        self._viscosity = (visc.linear, visc.quadratic) if visc is not None else (0.0, 0.0)
         self.contact_energy = np.zeros(nt)
         self.time = 0.0
         self.step_count = 0
         self.energy = Energy()
-        self._hourglass_power = 0.0
+        self._hourglass_power = self._viscous_power = 0.0
         self._has_contact = len(s.contact_candidates) > 0
         self._contact_cell = float(np.max(s.contact_distance)) if self._has_contact else 0.0
         self.spring_dt = min(s.contact_dt, self._hourglass_dt())
@@ -83,6 +88,7 @@ class Simulation:
         self.apply_constraints()
         self.compute_forces()
         self._hourglass_power = self._power(self.hourglass_force)
+        self._viscous_power = self._power(self.viscous_force)
         self.measure_energy()
 
     # ------------------------------------------------------------------ stages
@@ -100,12 +106,14 @@ class Simulation:
             mirror_kinematics(self.x, self.v, s.n, s.ghost_source, s.ghost_R, s.ghost_t)
         deformation_and_stress(self.x, s.X, s.volume, s.offsets, s.neighbours, self.damage, s.h, s.dim, s.n,
                                self.Linv, self.supported, s.material, s.stiffness, s.axes,
-                               self.F, self.M, self.sigma, self.strain_energy)
+                               self.F, self.J, self.M, self.sigma, self.strain_energy)
         if len(s.ghost_source):
             mirror_tensor(self.F, s.n, s.ghost_source, s.ghost_R)
             mirror_tensor(self.M, s.n, s.ghost_source, s.ghost_R)
-        bond_forces(self.x, s.X, s.volume, s.offsets, s.neighbours, self.damage, s.h, s.dim, s.n, self.M, self.F,
-                    s.hourglass_modulus, self.deck.hourglass.coefficient, self.force, self.hourglass_force)
+            self.J[s.n:] = self.J[s.ghost_source]
+        bond_forces(self.x, self.v, s.X, s.volume, s.density, self.J, s.wave_speed, s.offsets, s.neighbours,
+                    self.damage, s.h, s.dim, s.n, self.M, self.F, s.hourglass_modulus, self.deck.hourglass.coefficient,
+                    *self._viscosity, self.force, self.hourglass_force, self.viscous_force)
         if self._has_contact:
             contact_forces(self.x, s.body, s.contact_candidates, s.n, s.dim, s.contact_allowed, s.contact_distance,
                            s.contact_stiffness, self._contact_cell, self.force, self.contact_energy)
@@ -132,7 +140,7 @@ class Simulation:
         stiffest penalty spring (contact, hourglass), whichever is smaller."""
         s = self.scene
         speed = np.sqrt(np.einsum("ij,ij->i", self.v[: s.n], self.v[: s.n]))
-        dt = min(self.deck.time.cfl * np.min(s.h[: s.n] / (s.wave_speed + speed)), self.spring_dt)
+        dt = min(self.deck.time.cfl * np.min(s.h[: s.n] / (s.wave_speed[: s.n] + speed)), self.spring_dt)
         if self.deck.time.dt is not None:
             dt = min(dt, self.deck.time.dt)
         return float(dt)
@@ -146,9 +154,13 @@ class Simulation:
         self.compute_forces()
         self.v[:n] += 0.5 * dt * self.force * inv_m
         self.apply_constraints()
+        # the work of the non-conservative forces, trapezoidal in time
         power = self._power(self.hourglass_force)
         self.energy.hourglass -= 0.5 * dt * (self._hourglass_power + power)
         self._hourglass_power = power
+        power = self._power(self.viscous_force)
+        self.energy.viscous -= 0.5 * dt * (self._viscous_power + power)
+        self._viscous_power = power
         self.time += dt
         self.step_count += 1
 
@@ -208,7 +220,7 @@ def run(deck: Deck, output: str | Path | None = None, progress: bool = True, str
     path = Path(output or deck.output.file)
 
     gauge_hist = {g.name: {q: [] for q in ["time"] + g.record} for g in s.gauges}
-    energy_keys = ("time", "kinetic", "strain", "contact", "hourglass", "boundary_work", "total")
+    energy_keys = ("time", "kinetic", "strain", "contact", "hourglass", "viscous", "boundary_work", "total")
     energy_hist = {k: [] for k in energy_keys}
 
     def record_gauges():

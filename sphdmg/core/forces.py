@@ -15,17 +15,24 @@ from .kernel import dw_dr, w
 
 
 @jit(parallel=True)
-def bond_forces(x, X, volume, offsets, neighbours, damage, h, dim, n, M, F,
-                hourglass_modulus, hourglass_coefficient, force, hourglass_force):
-    """Internal force on every real particle, and the hourglass part of it.
+def bond_forces(x, v, X, volume, density, J, sound_speed, offsets, neighbours, damage, h, dim, n, M, F,
+                hourglass_modulus, hourglass_coefficient, viscosity_linear, viscosity_quadratic,
+                force, hourglass_force, viscous_force):
+    """Internal force on every real particle, and its hourglass and viscous parts.
 
     Hourglass control (Ganzenmueller 2015): the current bond x_ij is compared with
     the one the two particles' F predict, 1/2 (F_i + F_j) X_ij; the mismatch along
     the bond is pushed back by a spring scaled by the kernel and the modulus.
+
+    Artificial viscosity (Monaghan, linear + quadratic): a pressure
+    Pi_ij = (-a c mu + b mu^2) / rho between approaching particles,
+    mu = h v_ij.x_ij / (r^2 + 0.01 h^2), acting along the current bond.
     """
+    viscous = viscosity_linear > 0.0 or viscosity_quadratic > 0.0
     for i in prange(n):
         f0 = f1 = f2 = 0.0
         q0 = q1 = q2 = 0.0
+        p0 = p1 = p2 = 0.0
         for k in range(offsets[i], offsets[i + 1]):
             intact = 1.0 - damage[k]
             if intact <= 0.0:
@@ -52,12 +59,31 @@ def bond_forces(x, X, volume, offsets, neighbours, damage, h, dim, n, M, F,
                 q0 += c * x0
                 q1 += c * x1
                 q2 += c * x2
-        force[i, 0] = f0 + q0
-        force[i, 1] = f1 + q1
-        force[i, 2] = f2 + q2
+            if viscous:
+                x0, x1, x2 = x[j, 0] - x[i, 0], x[j, 1] - x[i, 1], x[j, 2] - x[i, 2]
+                approach = (v[j, 0] - v[i, 0]) * x0 + (v[j, 1] - v[i, 1]) * x1 + (v[j, 2] - v[i, 2]) * x2
+                if approach < 0.0:
+                    r = np.sqrt(x0 * x0 + x1 * x1 + x2 * x2)
+                    hi = h[i]
+                    mu = hi * approach / (r * r + 0.01 * hi * hi)
+                    rho = 0.5 * (density[i] / J[i] + density[j] / J[j])
+                    c_ij = 0.5 * (sound_speed[i] + sound_speed[j])
+                    Pi = (-viscosity_linear * c_ij * mu + viscosity_quadratic * mu * mu) / rho
+                    # m_i m_j Pi grad W(x_ij), pushing i away from j
+                    mi, mj = density[i] * volume[i], density[j] * volume[j]
+                    c = intact * mi * mj * Pi * dw_dr(r, hi, dim) / r
+                    p0 += c * x0
+                    p1 += c * x1
+                    p2 += c * x2
+        force[i, 0] = f0 + q0 + p0
+        force[i, 1] = f1 + q1 + p1
+        force[i, 2] = f2 + q2 + p2
         hourglass_force[i, 0] = q0
         hourglass_force[i, 1] = q1
         hourglass_force[i, 2] = q2
+        viscous_force[i, 0] = p0
+        viscous_force[i, 1] = p1
+        viscous_force[i, 2] = p2
 
 
 @jit

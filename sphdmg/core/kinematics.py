@@ -10,7 +10,7 @@ from numba import prange
 from .._jit import jit
 from ..materials.elastic import svk_stress
 from .kernel import dw_dr
-from .linalg import inv3, matmul3, matmul3_bt
+from .linalg import det3, inv3, matmul3, matmul3_bt
 
 # A particle whose correction matrix is this close to singular has lost the
 # support that defines F (too few intact bonds, or all on one line/plane).
@@ -44,9 +44,9 @@ def correction(X, volume, offsets, neighbours, damage, h, dim, n, Linv, supporte
 
 @jit(parallel=True)
 def deformation_and_stress(x, X, volume, offsets, neighbours, damage, h, dim, n,
-                           Linv, supported, material, stiffness, axes, F, M, sigma, strain_energy):
-    """F_i, Cauchy sigma_i, M_i = P_i Linv_i (what the force pass needs) and the
-    strain energy density, for every real particle. Writes row i only."""
+                           Linv, supported, material, stiffness, axes, F, J, M, sigma, strain_energy):
+    """F_i, J_i = det F_i, Cauchy sigma_i, M_i = P_i Linv_i (what the force pass
+    needs) and the strain energy density, for every real particle. Writes row i only."""
     for i in prange(n):
         Fr = np.zeros((3, 3))
         for k in range(offsets[i], offsets[i + 1]):
@@ -66,6 +66,7 @@ def deformation_and_stress(x, X, volume, offsets, neighbours, damage, h, dim, n,
         matmul3_bt(Fr, Linv[i], Fi)
         for a in range(dim, 3):
             Fi[a, a] = 1.0
+        J[i] = det3(Fi)
         if not supported[i]:
             # no support, no stress: the particle still moves and still touches
             M[i, :, :] = 0.0

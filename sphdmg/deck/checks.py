@@ -16,7 +16,7 @@ def _vector_issues(deck: m.Deck) -> list[tuple[str, str]]:
 
     def need(path, vec, n=dim):
         if vec is not None and len(vec) != n:
-            issues.append((path, f"expected {n} components (dimension {dim}), got {len(vec)}"))
+            issues.append((path, f"expected {n} component{'s' if n > 1 else ''} (dimension {dim}), got {len(vec)}"))
 
     for name, body in deck.bodies.items():
         g, p = body.geometry, f"bodies.{name}.geometry"

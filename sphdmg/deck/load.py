@@ -7,9 +7,11 @@ command line can print them and exit 2 without a traceback.
 from __future__ import annotations
 
 import json
+import types
+import typing
 from pathlib import Path
 
-from pydantic import ValidationError
+from pydantic import BaseModel, ValidationError
 
 from .models import Deck
 
@@ -30,10 +32,72 @@ class DeckError(Exception):
         return "\n".join(lines)
 
 
+def _unwrap(tp):
+    """`tp` without Annotated metadata and without an optional None."""
+    while True:
+        origin = typing.get_origin(tp)
+        if origin is typing.Annotated:
+            tp = typing.get_args(tp)[0]
+        elif origin in (typing.Union, types.UnionType):
+            args = [a for a in typing.get_args(tp) if a is not type(None)]
+            if len(args) != 1:
+                return tp
+            tp = args[0]
+        else:
+            return tp
+
+
+def _union_member(tp, tag):
+    """The member of a tagged union that pydantic names `tag` in an error location."""
+    for member in typing.get_args(tp):
+        meta = typing.get_args(member)[1:] if typing.get_origin(member) is typing.Annotated else ()
+        if any(getattr(m, "tag", None) == tag for m in meta):  # pydantic.Tag
+            return member
+        model = _unwrap(member)
+        if isinstance(model, type) and issubclass(model, BaseModel):
+            for field in model.model_fields.values():
+                if typing.get_origin(field.annotation) is typing.Literal and tag in typing.get_args(field.annotation):
+                    return member
+    return None
+
+
+def _walk(loc: tuple):
+    """Follow a pydantic error location through the deck's types: (indices of
+    the union-tag steps, the type at the end), or None where the types give out."""
+    try:
+        return _walk_types(loc)
+    except Exception:  # reporting an error must not fail: fall back to guessing from the data
+        return None
+
+
+def _walk_types(loc: tuple):
+    tp, tags = Deck, set()
+    for k, step in enumerate(loc):
+        tp = _unwrap(tp)
+        origin = typing.get_origin(tp)
+        if origin in (typing.Union, types.UnionType):
+            tp = _union_member(tp, step)
+            tags.add(k)
+        elif isinstance(tp, type) and issubclass(tp, BaseModel):
+            tp = next((f.annotation for name, f in tp.model_fields.items() if step in (name, f.alias)), None)
+        elif origin is dict and isinstance(step, str):
+            tp = typing.get_args(tp)[1]
+        elif origin is list and isinstance(step, int):
+            tp = typing.get_args(tp)[0]
+        else:
+            return None
+        if tp is None:
+            return None
+    return tags, _unwrap(tp)
+
+
 def _clean_loc(data, loc: tuple) -> str:
     """JSON path of a pydantic error location, without the union-tag steps
     pydantic inserts (``materials.steel.linear_elastic.density``)."""
-    parts, node = [], data
+    walked = _walk(loc)
+    if walked is not None:
+        return ".".join(str(step) for k, step in enumerate(loc) if k not in walked[0])
+    parts, node = [], data  # the types give out (a plugin's free-form part): guess from the data
     for step in loc:
         if isinstance(step, str) and node is not None and not isinstance(node, dict):
             continue  # a union tag such as 'vector'
@@ -50,12 +114,55 @@ def _clean_loc(data, loc: tuple) -> str:
     return ".".join(parts)
 
 
+def _describe(value) -> str:
+    """A JSON value as a message names it."""
+    if value is None or isinstance(value, bool):
+        return json.dumps(value)
+    if isinstance(value, (int, float, str)):
+        return repr(value)
+    return {list: "a list", tuple: "a list", dict: "an object"}.get(type(value), type(value).__name__)
+
+
+_EXPECTED = {  # pydantic error type -> what was expected
+    "float_type": "a number", "float_parsing": "a number",
+    "int_type": "an integer", "int_parsing": "an integer", "int_from_float": "an integer",
+    "string_type": "a string", "bool_type": "true or false", "list_type": "a list",
+    "dict_type": "an object", "model_type": "an object", "model_attributes_type": "an object",
+    "finite_number": "a finite number",
+}  # fmt: skip
+
+_BOUNDS = {"greater_than": ("gt", "greater than"), "greater_than_equal": ("ge", "at least"),
+           "less_than": ("lt", "less than"), "less_than_equal": ("le", "at most")}  # fmt: skip
+
+
 def _message(err: dict) -> str:
     kind = err["type"]
     if kind == "missing":
         return "required field is missing"
     if kind == "extra_forbidden":
+        walked = _walk(tuple(err["loc"][:-1]))
+        model = walked[1] if walked else None
+        if isinstance(model, type) and issubclass(model, BaseModel):
+            names = ", ".join(f.alias or name for name, f in model.model_fields.items())
+            return f"unknown field; expected one of: {names}"
         return "unknown field"
+    if kind in _EXPECTED:
+        return f"expected {_EXPECTED[kind]}, got {_describe(err['input'])}"
+    if kind in _BOUNDS:
+        key, words = _BOUNDS[kind]
+        return f"must be {words} {err['ctx'][key]}, got {_describe(err['input'])}"
+    if kind in ("too_short", "too_long"):
+        ctx = err["ctx"]
+        limit = ctx["min_length"] if kind == "too_short" else ctx["max_length"]
+        items = "item" if limit == 1 else "items"
+        return f"expected at {'least' if kind == 'too_short' else 'most'} {limit} {items}, got {ctx['actual_length']}"
+    if kind == "velocity_kind":  # the initial velocity: a vector or a typed object
+        value = err["input"]
+        if isinstance(value, dict):
+            got = f"type {value['type']!r}" if "type" in value else "an object without type"
+        else:
+            got = _describe(value)
+        return f"{err['msg']}, got {got}"
     if kind == "union_tag_invalid":
         ctx = err["ctx"]
         return f"unknown {ctx['discriminator'].strip(chr(39))} {ctx['tag']!r}; expected one of {ctx['expected_tags']}"
@@ -88,6 +195,8 @@ def apply_overrides(data: dict, overrides: list[str]) -> dict:
         except json.JSONDecodeError:
             value = raw
         keys = path.strip().split(".")
+        if not all(keys):
+            raise DeckError([(path, "an override path is field names joined by '.', e.g. time.end")], "--set")
         node = data
         for k, key in enumerate(keys):
             last = k == len(keys) - 1
@@ -96,7 +205,7 @@ def apply_overrides(data: dict, overrides: list[str]) -> dict:
                     raise DeckError([(path, f"'{key}' is not an index of the list at {'.'.join(keys[:k]) or '(deck)'}")], "--set")
                 key = int(key)
             elif not isinstance(node, dict):
-                raise DeckError([(path, f"{'.'.join(keys[:k])} is not an object")], "--set")
+                raise DeckError([(path, f"{'.'.join(keys[:k])} is {_describe(node)}, not an object")], "--set")
             if last:
                 node[key] = value
             else:

@@ -81,9 +81,9 @@ Real = Annotated[float, Strict()]
 Integer = Annotated[int, Strict()]
 
 
-def _not_bool(value):
-    if isinstance(value, bool):
-        raise PydanticCustomError("bool_type", "expected a number, got {value}", {"value": str(value).lower()})
+def _dimension_not_bool(value):
+    if isinstance(value, bool):  # True == 1 would pass the literal
+        raise PydanticCustomError("dimension", "expected 1, 2 or 3, got {value}", {"value": str(value).lower()})
     return value
 
 
@@ -109,6 +109,14 @@ class Hourglass(Model):
     coefficient: Real = Field(
         10.0, ge=0, description="Ganzenmueller hourglass control: penalty on the bond mismatch F X_ij - x_ij (0: off)"
     )
+
+
+class Viscosity(Model):
+    """Monaghan artificial viscosity, Pi = (-linear c mu + quadratic mu^2) / rho between
+    approaching particles. Off unless the deck has this block."""
+
+    linear: Real = Field(1.0, ge=0, description="coefficient of the linear term (Monaghan's alpha)")
+    quadratic: Real = Field(2.0, ge=0, description="coefficient of the quadratic term (Monaghan's beta)")
 
 
 # ---------------------------------------------------------------- materials
@@ -335,10 +343,11 @@ class Deck(Model):
     schema_: str | None = Field(None, alias="$schema")
     title: str
     notes: str | None = None
-    dimension: Annotated[Literal[1, 2, 3], BeforeValidator(_not_bool)]
+    dimension: Annotated[Literal[1, 2, 3], BeforeValidator(_dimension_not_bool)]
     kernel: Kernel = Kernel()
     time: Time
     hourglass: Hourglass = Hourglass()
+    viscosity: Viscosity | None = Field(None, description="artificial viscosity; off when absent")
     materials: dict[str, Material] = Field(min_length=1)
     bodies: dict[str, Body] = Field(min_length=1)
     boundaries: list[Boundary] = []

@@ -38,6 +38,19 @@ SI_UNIT: dict[str, str] = {
     "angle": "deg",
 }
 
+# what an error message suggests for a field of each dimension
+EXAMPLE: dict[str, str] = {
+    "dimensionless": "0.5",
+    "length": "5 mm",
+    "time": "4 us",
+    "velocity": "304 m/s",
+    "pressure": "200 GPa",
+    "density": "2703 kg/m^3",
+    "mass": "1 kg",
+    "inverse_pressure_cubed": "2.9e-8 MPa^-3",
+    "angle": "45 deg",
+}
+
 # symbol -> (factor to SI, dimension)
 _BASE: dict[str, tuple[float, Dimension]] = {
     "m": (1.0, (1, 0, 0)),
@@ -52,11 +65,11 @@ _BASE: dict[str, tuple[float, Dimension]] = {
     "rad": (1.0, (0, 0, 0)),
     "deg": (math.pi / 180.0, (0, 0, 0)),
 }
-_PREFIX = {"G": 1e9, "M": 1e6, "k": 1e3, "c": 1e-2, "m": 1e-3, "u": 1e-6, "µ": 1e-6, "n": 1e-9, "p": 1e-12}
+_PREFIX = {"G": 1e9, "M": 1e6, "k": 1e3, "c": 1e-2, "m": 1e-3, "u": 1e-6, "µ": 1e-6, "μ": 1e-6, "n": 1e-9, "p": 1e-12}
 _NO_PREFIX = {"min", "h", "deg", "rad", "bar"}
 
 _NUMBER = r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?"
-QUANTITY_PATTERN = rf"^\s*{_NUMBER}\s*[A-Za-zµ/^*.\-0-9 ]*$"
+QUANTITY_PATTERN = rf"^\s*{_NUMBER}\s*[A-Za-zµμ/^*.\-0-9 ]*$"
 _QUANTITY = re.compile(rf"^\s*({_NUMBER})\s*(.*?)\s*$")
 
 
@@ -76,7 +89,8 @@ def _symbol(symbol: str) -> tuple[float, Dimension]:
 def parse_unit(text: str) -> tuple[float, Dimension]:
     """``"GPa"``, ``"kg/m^3"``, ``"m/s"``, ``"MPa^-3"`` -> (factor to SI, dimension)."""
     factor, dim = 1.0, [0, 0, 0]
-    text = text.replace(" ", "")
+    # a space between symbols multiplies ("N m", "m s^-1"): it must not glue "m s" into "ms"
+    text = re.sub(r"\s+", "*", re.sub(r"\s*([/*.^])\s*", r"\1", text.strip()))
     if not text:
         return 1.0, (0, 0, 0)
     # "a/b/c" divides by b and c; "a*b" or "a.b" multiplies
@@ -85,7 +99,7 @@ def parse_unit(text: str) -> tuple[float, Dimension]:
         for token in re.split(r"[*.]", part):
             if not token:
                 raise UnitError(f"cannot read unit '{text}'")
-            m = re.fullmatch(r"([A-Za-zµ]+)(?:\^?([+-]?\d+))?", token)
+            m = re.fullmatch(r"([A-Za-zµμ]+)(?:\^?([+-]?\d+))?", token)
             if not m:
                 raise UnitError(f"cannot read unit '{text}'")
             f, d = _symbol(m.group(1))
@@ -104,25 +118,28 @@ def format_dimension(dim: Dimension) -> str:
     return " ".join(parts)
 
 
+def _expected(dimension: str) -> str:
+    return f"{dimension.replace('_', ' ')} ({SI_UNIT[dimension] or 'no unit'})"
+
+
 def to_si(value, dimension: str) -> float:
     """A number (SI) or a quantity string -> float in SI, dimension checked."""
-    if isinstance(value, bool):
-        raise UnitError(f"expected a number or a quantity with a unit of {format_dimension(DIMENSIONS[dimension])}")
-    if isinstance(value, (int, float)):
+    example = EXAMPLE[dimension]
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
         return float(value)
     if not isinstance(value, str):
-        kind = {type(None): "null", list: "a list", dict: "an object"}.get(type(value), type(value).__name__)
-        raise UnitError(f"expected a number or a quantity string such as '1.2 GPa', got {kind}")
+        kind = {type(None): "null", bool: str(value).lower(), list: "a list", dict: "an object"}.get(type(value), type(value).__name__)
+        raise UnitError(f"expected a number or a quantity string such as '{example}', got {kind}")
     m = _QUANTITY.match(value)
     if not m:
-        raise UnitError(f"cannot read quantity '{value}': expected '<number> <unit>', e.g. '200 GPa'")
+        raise UnitError(f"cannot read quantity '{value}': expected '<number> <unit>', e.g. '{example}'")
     number = float(m.group(1))
     if dimension == "angle" and not m.group(2):
         return number  # angles without a unit are degrees, as in a stacking sequence
     factor, dim = parse_unit(m.group(2))
     if dim != DIMENSIONS[dimension]:
         raise UnitError(
-            f"'{value}' has the dimension of {format_dimension(dim)}, expected {format_dimension(DIMENSIONS[dimension])}"
+            f"'{value}' has the dimension of {format_dimension(dim)}, expected {_expected(dimension)}"
         )
     if dimension == "angle":
         return number * factor * 180.0 / math.pi

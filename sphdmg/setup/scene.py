@@ -42,7 +42,8 @@ class Scene:
     material: np.ndarray  # (n_total,) index into stiffness
     stiffness: np.ndarray  # (n_materials, 6, 6) in material axes
     axes: np.ndarray  # (n_total, 3, 3) rows a, b, c
-    wave_speed: np.ndarray  # (n,) largest longitudinal speed of the material
+    wave_speed: np.ndarray  # (n_total,) largest longitudinal speed of the material
+    density: np.ndarray  # (n_total,) reference density
     hourglass_modulus: np.ndarray  # (n_total,)
     offsets: np.ndarray  # (n + 1,) CSR over real particles
     neighbours: np.ndarray  # (n_bonds,) int64, may point at ghosts
@@ -156,7 +157,7 @@ def build_scene(deck: m.Deck) -> Scene:
     offsets, neighbours = _bonds(X, h, body_id, n)
 
     stiffness = np.array([d[0] for d in mat_data])
-    wave = np.array([d[2] for d in mat_data])[material[:n]]
+    wave = np.array([d[2] for d in mat_data])[material]
     hg_modulus = np.array([d[3] for d in mat_data])[material]
 
     ci, cm, cv = _constraints(deck, X[:n], body_id[:n], names)
@@ -164,7 +165,7 @@ def build_scene(deck: m.Deck) -> Scene:
     gauges = _gauges(deck, X[:n], body_id[:n], names)
     return Scene(dim=dim, n=n, body_names=names, X=np.ascontiguousarray(X), volume=volume, h=h, body=body_id,
                  mass=mass, velocity=velocity, material=material, stiffness=stiffness, axes=np.ascontiguousarray(axes),
-                 wave_speed=wave, hourglass_modulus=hg_modulus, offsets=offsets, neighbours=neighbours,
+                 wave_speed=wave, density=density[material], hourglass_modulus=hg_modulus, offsets=offsets, neighbours=neighbours,
                  ghost_source=ghost_source, ghost_R=ghost_R, ghost_t=ghost_t,
                  constraint_index=ci, constraint_mask=cm, constraint_value=cv, gauges=gauges, **contact)
 
