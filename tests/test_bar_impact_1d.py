@@ -52,3 +52,18 @@ def test_l1_error_falls_with_spacing(refinements):
     print("L1 errors", errors, "observed orders", orders)
     # a travelling discontinuity converges in L1 at order 1/2 or so with an inviscid scheme
     assert np.all(orders > 0.3), f"errors {errors}"
+
+
+def test_flyer_stops_and_separates():
+    """Equal impedances: the flyer hands all its momentum to the target and comes off it."""
+    d = deck_from(DECK, **{"time.end": "3.5 us"})
+    r = run(d, write=False, progress=False)
+    sim = r.state
+    flyer = sim.scene.body[: sim.scene.n] == 0
+    m, v = sim.scene.mass, sim.v[: sim.scene.n, 0]
+    p0 = m[flyer].sum() * 100.0
+    assert abs((m[flyer] @ v[flyer]) / p0) < 0.02
+    assert (m[~flyer] @ v[~flyer]) / p0 == pytest.approx(1.0, abs=0.02)
+    assert sim.contact_energy.sum() == 0.0
+    gap = sim.x[~flyer, 0].min() - sim.x[flyer, 0].max()
+    assert gap > d.bodies["flyer"].spacing  # farther apart than the contact distance
