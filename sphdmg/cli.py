@@ -33,6 +33,7 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("-o", "--output", help="HDF5 output file (default: the deck's output.file)")
     r.add_argument("--set", action="append", default=[], metavar="PATH=VALUE",
                    help="override a deck field, e.g. --set time.end='2 us' (repeatable)")
+    r.add_argument("--restart", metavar="OUT.h5", help="go on from the checkpoint (last snapshot) of an earlier run")
     r.add_argument("--plot", action="store_true", help="also write a PNG of the gauge histories beside the output")
     r.add_argument("--threads", type=int, help="numba threads (default: all cores)")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -71,15 +72,20 @@ def _cmd_validate(args) -> int:
 
 def _cmd_run(args) -> int:
     from .deck.load import load_deck
-    from .simulation import RunError, format_summary, run
+    from .simulation import RestartError, RunError, format_summary, run
 
-    deck = load_deck(args.deck, args.set, output=args.output)
+    # a restart appends to the file it starts from, unless -o names another
+    deck = load_deck(args.deck, args.set, output=args.output or args.restart)
     if args.threads:
         import numba
 
         numba.set_num_threads(max(1, min(args.threads, numba.config.NUMBA_NUM_THREADS)))
+    if args.restart and not Path(args.restart).is_file():
+        return _fail(f"error: --restart: no such file '{args.restart}'", EXIT_INVALID)
     try:
-        result = run(deck, progress=not args.quiet)
+        result = run(deck, progress=not args.quiet, restart=args.restart)
+    except RestartError as exc:
+        return _fail(f"error: {exc}", EXIT_INVALID)
     except RunError as exc:
         return _fail(f"run failed: {exc}; the state reached is in {deck.output.file}", EXIT_FAILED)
     print(format_summary(result.summary))

@@ -184,6 +184,33 @@ class Simulation:
                 raise RunError(f"step {self.step_count} (t = {self.time:.6g} s): {name} of particle {i} "
                                f"(body '{self.scene.body_names[self.scene.body[i]]}') is not finite")
 
+    def checkpoint(self) -> tuple[dict, dict]:
+        """What a restart needs: the state of every particle and bond, and the
+        energy accumulated by the non-conservative terms."""
+        n = self.scene.n
+        arrays = {"position": self.x[:n], "velocity": self.v[:n], "damage": self.damage}
+        e = self.energy
+        attrs = {"time": self.time, "step": self.step_count, "hourglass": e.hourglass, "viscous": e.viscous,
+                 "boundary_work": e.boundary_work}
+        return arrays, attrs
+
+    def restore(self, arrays: dict, attrs: dict):
+        n = self.scene.n
+        if arrays["position"].shape != (n, 3) or arrays["damage"].shape != self.damage.shape:
+            raise ValueError(f"the checkpoint holds {len(arrays['position'])} particles and {len(arrays['damage'])} "
+                             f"bonds, the deck builds {n} and {len(self.damage)}")
+        self.x[:n] = arrays["position"]
+        self.v[:n] = arrays["velocity"]
+        self.damage[:] = arrays["damage"]
+        self.time, self.step_count = float(attrs["time"]), int(attrs["step"])
+        for key in ("hourglass", "viscous", "boundary_work"):
+            setattr(self.energy, key, float(attrs[key]))
+        self.update_correction()
+        self.compute_forces()
+        self._hourglass_power = self._power(self.hourglass_force)
+        self._viscous_power = self._power(self.viscous_force)
+        self.measure_energy()
+
     # ------------------------------------------------------------------ what output sees
 
     def stress_voigt(self) -> np.ndarray:
@@ -206,9 +233,46 @@ class Simulation:
         return float(self.x[particle, a] - self.scene.X[particle, a])
 
 
+class RestartError(ValueError):
+    """A checkpoint that does not fit the deck (exit 2: invalid input)."""
+
+
+def _resume(sim: Simulation, source: Path, path: Path, gauge_hist: dict, energy_hist: dict) -> float:
+    """Continue from the checkpoint in `source`; histories up to it are carried on.
+    Returns the initial total energy of the original run."""
+    import h5py
+
+    from .io.hdf5 import read_checkpoint
+
+    try:
+        arrays, attrs = read_checkpoint(source)
+        sim.restore(arrays, attrs)
+    except (OSError, ValueError, KeyError) as exc:
+        raise RestartError(f"--restart {source}: {exc}") from None
+    with h5py.File(source, "r") as f:
+        for name, hist in gauge_hist.items():
+            if f"gauges/{name}" in f:
+                keep = f[f"gauges/{name}/time"][()] <= sim.time
+                for q in hist:
+                    if q in f[f"gauges/{name}"]:
+                        hist[q].extend(f[f"gauges/{name}/{q}"][()][keep].tolist())
+        keep = f["energy/time"][()] <= sim.time
+        for k in energy_hist:
+            energy_hist[k].extend(f[f"energy/{k}"][()][keep].tolist())
+        e0 = float(f["summary"].attrs.get("energy_initial", energy_hist["total"][0]))
+    if source.resolve() != path.resolve():
+        import shutil
+
+        shutil.copyfile(source, path)
+    return e0
+
+
 def run(deck: Deck, output: str | Path | None = None, progress: bool = True, stream=sys.stderr,
-        write: bool = True) -> Result:
-    """Run a deck to its end time; writes HDF5 + XDMF unless `write` is False."""
+        write: bool = True, restart: str | Path | None = None) -> Result:
+    """Run a deck to its end time; writes HDF5 + XDMF unless `write` is False.
+
+    With `restart`, the run goes on from the checkpoint of that result file (the
+    last snapshot it wrote) and appends to it, or to a copy at `output`."""
     from .io.hdf5 import OutputWriter
     from .io.progress import Progress
 
@@ -222,6 +286,7 @@ def run(deck: Deck, output: str | Path | None = None, progress: bool = True, str
     gauge_hist = {g.name: {q: [] for q in ["time"] + g.record} for g in s.gauges}
     energy_keys = ("time", "kinetic", "strain", "contact", "hourglass", "viscous", "boundary_work", "total")
     energy_hist = {k: [] for k in energy_keys}
+    e0 = _resume(sim, Path(restart), path, gauge_hist, energy_hist) if restart else None
 
     def record_gauges():
         for g in s.gauges:
@@ -235,7 +300,10 @@ def run(deck: Deck, output: str | Path | None = None, progress: bool = True, str
         for k in energy_keys:
             energy_hist[k].append(sim.time if k == "time" else getattr(e, k))
 
-    writer = OutputWriter(path, deck.model_dump_json(by_alias=True), s.body_names, deck.dimension) if write else None
+    writer = None
+    if write:
+        writer = OutputWriter(path, deck.model_dump_json(by_alias=True), s.body_names, deck.dimension,
+                              resume_after=sim.time if restart else None)
 
     def snapshot():
         if writer is None:
@@ -243,16 +311,18 @@ def run(deck: Deck, output: str | Path | None = None, progress: bool = True, str
         x = sim.x[: s.n]
         writer.write_snapshot(sim.step_count, sim.time, x, sim.v[: s.n], sim.stress_voigt(), sim.mean_damage(),
                               s.body[: s.n], extra={"displacement": x - s.X[: s.n]})
-        writer.write_checkpoint({"position": x, "velocity": sim.v[: s.n], "damage": sim.damage},
-                                {"time": sim.time, "step": sim.step_count})
+        writer.write_checkpoint(*sim.checkpoint())
         writer.write_gauges({k: {q: np.asarray(v) for q, v in h.items()} for k, h in gauge_hist.items()})
         writer.write_energy({k: np.asarray(v) for k, v in energy_hist.items()})
 
-    record_gauges()
-    record_energy()
-    e0 = sim.energy.total
-    snapshot()
-    next_snapshot = every
+    if restart:
+        next_snapshot = (np.floor(sim.time / every * (1 + 1e-9)) + 1) * every
+    else:
+        record_gauges()
+        record_energy()
+        e0 = sim.energy.total
+        snapshot()
+        next_snapshot = every
     bar = Progress(end, stream=stream, min_seconds=2.0 if progress else float("inf"))
     status = "completed"
     try:

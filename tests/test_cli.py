@@ -63,3 +63,31 @@ def test_run_that_blows_up_exits_1_naming_step_and_particle(tmp_path, monkeypatc
     with h5py.File(out) as f:  # the state reached is kept
         assert f["summary"].attrs["status"] == "failed"
         assert f["checkpoint"].attrs["step"] == 20
+
+
+def test_restart_goes_on_from_the_checkpoint(tmp_path):
+    deck = str(EXAMPLES / "elastic_bar_impact_1d.json")
+    first, whole = tmp_path / "first.h5", tmp_path / "whole.h5"
+    every = ["--set", "output.every=0.5 us", "--quiet"]
+    assert sphdmg("run", deck, "-o", str(first), "--set", "time.end=1.5 us", *every).returncode == 0
+    r = sphdmg("run", deck, "--restart", str(first), "--set", "time.end=3 us", *every)
+    assert r.returncode == 0, r.stderr
+    assert sphdmg("run", deck, "-o", str(whole), "--set", "time.end=3 us", *every).returncode == 0
+    with h5py.File(first) as a, h5py.File(whole) as b:
+        times = [float(a["snapshots"][k].attrs["time"]) for k in sorted(a["snapshots"])]
+        assert np.allclose(times, [0, 0.5e-6, 1e-6, 1.5e-6, 2e-6, 2.5e-6, 3e-6], rtol=1e-6)
+        ta, sa = a["gauges/mid/time"][()], a["gauges/mid/stress_xx"][()]
+        tb, sb = b["gauges/mid/time"][()], b["gauges/mid/stress_xx"][()]
+        assert np.all(np.diff(ta) > 0)
+        # the restarted run only differs by where the last step before 1.5 us was cut
+        diff = np.trapezoid(np.abs(np.interp(tb, ta, sa) - sb), tb) / (np.abs(sb).max() * tb[-1])
+        assert diff < 2e-3, diff
+        assert abs(a["summary"].attrs["energy_drift"]) < 5e-3
+
+
+def test_restart_from_a_file_without_checkpoint_exits_2(tmp_path):
+    empty = tmp_path / "empty.h5"
+    h5py.File(empty, "w").close()
+    r = sphdmg("run", str(EXAMPLES / "elastic_bar_impact_1d.json"), "--restart", str(empty), "--quiet")
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    assert r.stderr.startswith(f"error: --restart {empty}: ")

@@ -29,14 +29,20 @@ _STANDARD = ("position", "velocity", "stress", "damage", "body")
 class OutputWriter:
     """Writes one run's result file; every write is flushed so a crash keeps it."""
 
-    def __init__(self, path, deck_json: str, body_names: list[str], dimension: int):
+    def __init__(self, path, deck_json: str, body_names: list[str], dimension: int, resume_after: float | None = None):
+        """A new file; or, with `resume_after`, the file of a run restarted from its
+        checkpoint at that time: snapshots after it are dropped and numbering goes on."""
         self.path = Path(path)
-        self._file = h5py.File(self.path, "w")
+        self._file = h5py.File(self.path, "w" if resume_after is None else "a")
         self._file.attrs["deck"] = deck_json
         self._file.attrs["body_names"] = json.dumps(list(body_names))
         self._file.attrs["dimension"] = int(dimension)
-        self._snapshots = self._file.create_group("snapshots")
-        self._count = 0
+        self._snapshots = self._file.require_group("snapshots")
+        if resume_after is not None:
+            for name in list(self._snapshots):
+                if self._snapshots[name].attrs["time"] > resume_after:
+                    del self._snapshots[name]
+        self._count = len(self._snapshots)
 
     # -- snapshots ---------------------------------------------------------
 
