@@ -18,7 +18,7 @@ import numpy as np
 from .core.boundaries import impose_velocity, mirror_kinematics, mirror_tensor
 from .core.contact import contact_forces
 from .core.forces import bond_forces, hourglass_stiffness
-from .core.kinematics import correction, deformation_and_stress
+from .core.kinematics import MODEL_PLASTIC_HYDRO, correction, deformation_and_stress
 from .deck.models import Deck
 from .setup.scene import SPRING_SAFETY, Scene, build_scene
 
@@ -34,15 +34,16 @@ class RunError(RuntimeError):
 @dataclass
 class Energy:
     kinetic: float = 0.0
-    strain: float = 0.0
+    strain: float = 0.0  # elastic strain energy
+    internal: float = 0.0  # internal energy of rate-form (plastic, EOS) materials
     contact: float = 0.0
     hourglass: float = 0.0  # work absorbed by the hourglass springs
-    viscous: float = 0.0  # work dissipated by artificial viscosity
+    viscous: float = 0.0  # artificial-viscosity heat of elastic materials (rate-form ones keep it as internal energy)
     boundary_work: float = 0.0  # work done on the body by imposed velocities
 
     @property
     def total(self) -> float:
-        return self.kinetic + self.strain + self.contact + self.hourglass + self.viscous
+        return self.kinetic + self.strain + self.internal + self.contact + self.hourglass + self.viscous
 
 
 @dataclass
@@ -70,17 +71,26 @@ class Simulation:
         self.J = np.ones(nt)
         self.M = np.zeros((nt, 3, 3))
         self.sigma = np.zeros((n, 3, 3))
-        self.strain_energy = np.zeros(n)
+        self.stored_energy = np.zeros(n)
+        self.deviator = np.zeros((n, 3, 3))
+        # per particle: plastic strain, internal energy per reference volume, pressure, J, sound speed
+        self.material_state = np.zeros((n, 5))
+        self.material_state[:, 3] = 1.0
+        self.material_state[:, 4] = s.wave_speed[:n]
+        self.sound_speed = s.wave_speed.copy()
+        self._rate_form = s.model[s.material[:n]] == MODEL_PLASTIC_HYDRO
+        self._need_rate = bool(self._rate_form.any())
         self.force = np.zeros((n, 3))
         self.hourglass_force = np.zeros((n, 3))
         self.viscous_force = np.zeros((n, 3))
+        self.viscous_heat = np.zeros(n)
         visc = deck.viscosity
         self._viscosity = (visc.linear, visc.quadratic) if visc is not None else (0.0, 0.0)
         self.contact_energy = np.zeros(nt)
         self.time = 0.0
         self.step_count = 0
         self.energy = Energy()
-        self._hourglass_power = self._viscous_power = 0.0
+        self._hourglass_power = 0.0
         self._has_contact = len(s.contact_candidates) > 0
         self._contact_cell = float(np.max(s.contact_distance)) if self._has_contact else 0.0
         self.spring_dt = min(s.contact_dt, self._hourglass_dt())
@@ -88,7 +98,6 @@ class Simulation:
         self.apply_constraints()
         self.compute_forces()
         self._hourglass_power = self._power(self.hourglass_force)
-        self._viscous_power = self._power(self.viscous_force)
         self.measure_energy()
 
     # ------------------------------------------------------------------ stages
@@ -100,20 +109,24 @@ class Simulation:
             mirror_tensor(self.Linv, s.n, s.ghost_source, s.ghost_R)
             self.supported[s.n:] = self.supported[s.ghost_source]
 
-    def compute_forces(self):
+    def compute_forces(self, dt: float = 0.0):
+        """Forces at the current positions; rate-form materials advance their
+        stress over `dt` with the current (mid-step) velocities."""
         s = self.scene
         if len(s.ghost_source):
             mirror_kinematics(self.x, self.v, s.n, s.ghost_source, s.ghost_R, s.ghost_t)
-        deformation_and_stress(self.x, s.X, s.volume, s.offsets, s.neighbours, self.damage, s.h, s.dim, s.n,
-                               self.Linv, self.supported, s.material, s.stiffness, s.axes,
-                               self.F, self.J, self.M, self.sigma, self.strain_energy)
+        deformation_and_stress(self.x, self.v, s.X, s.volume, s.offsets, s.neighbours, self.damage, s.h, s.dim, s.n,
+                               dt, self.Linv, self.supported, s.material, s.model, s.stiffness, s.params, s.axes,
+                               self.F, self.J, self.M, self.sigma, self.deviator, self.material_state,
+                               self.stored_energy, self.sound_speed, self._need_rate)
         if len(s.ghost_source):
             mirror_tensor(self.F, s.n, s.ghost_source, s.ghost_R)
             mirror_tensor(self.M, s.n, s.ghost_source, s.ghost_R)
             self.J[s.n:] = self.J[s.ghost_source]
-        bond_forces(self.x, self.v, s.X, s.volume, s.density, self.J, s.wave_speed, s.offsets, s.neighbours,
+            self.sound_speed[s.n:] = self.sound_speed[s.ghost_source]
+        bond_forces(self.x, self.v, s.X, s.volume, s.density, self.J, self.sound_speed, s.offsets, s.neighbours,
                     self.damage, s.h, s.dim, s.n, self.M, self.F, s.hourglass_modulus, self.deck.hourglass.coefficient,
-                    *self._viscosity, self.force, self.hourglass_force, self.viscous_force)
+                    *self._viscosity, self.force, self.hourglass_force, self.viscous_force, self.viscous_heat)
         if self._has_contact:
             contact_forces(self.x, s.body, s.contact_candidates, s.n, s.dim, s.contact_allowed, s.contact_distance,
                            s.contact_stiffness, self._contact_cell, self.force, self.contact_energy)
@@ -140,7 +153,7 @@ class Simulation:
         stiffest penalty spring (contact, hourglass), whichever is smaller."""
         s = self.scene
         speed = np.sqrt(np.einsum("ij,ij->i", self.v[: s.n], self.v[: s.n]))
-        dt = min(self.deck.time.cfl * np.min(s.h[: s.n] / (s.wave_speed[: s.n] + speed)), self.spring_dt)
+        dt = min(self.deck.time.cfl * np.min(s.h[: s.n] / (self.sound_speed[: s.n] + speed)), self.spring_dt)
         if self.deck.time.dt is not None:
             dt = min(dt, self.deck.time.dt)
         return float(dt)
@@ -151,16 +164,17 @@ class Simulation:
         self.v[:n] += 0.5 * dt * self.force * inv_m
         self.apply_constraints()
         self.x[:n] += dt * self.v[:n]
-        self.compute_forces()
+        self.compute_forces(dt)
+        # viscous heat: internal energy of rate-form materials, a loss for elastic ones
+        heat = dt * self.viscous_heat
+        self.material_state[self._rate_form, 1] += heat[self._rate_form] / s.volume[:n][self._rate_form]
+        self.energy.viscous += float(heat[~self._rate_form].sum())
         self.v[:n] += 0.5 * dt * self.force * inv_m
         self.apply_constraints()
         # the work of the non-conservative forces, trapezoidal in time
         power = self._power(self.hourglass_force)
         self.energy.hourglass -= 0.5 * dt * (self._hourglass_power + power)
         self._hourglass_power = power
-        power = self._power(self.viscous_force)
-        self.energy.viscous -= 0.5 * dt * (self._viscous_power + power)
-        self._viscous_power = power
         self.time += dt
         self.step_count += 1
 
@@ -171,7 +185,9 @@ class Simulation:
         s = self.scene
         e = self.energy
         e.kinetic = 0.5 * float(np.einsum("i,ij,ij->", s.mass, self.v[: s.n], self.v[: s.n]))
-        e.strain = float(s.volume[: s.n] @ self.strain_energy)
+        elastic = ~self._rate_form
+        e.strain = float(s.volume[: s.n][elastic] @ self.stored_energy[elastic])
+        e.internal = float(s.volume[: s.n][self._rate_form] @ self.material_state[self._rate_form, 1])
         e.contact = float(np.sum(self.contact_energy[: s.n]))
         return e
 
@@ -188,7 +204,8 @@ class Simulation:
         """What a restart needs: the state of every particle and bond, and the
         energy accumulated by the non-conservative terms."""
         n = self.scene.n
-        arrays = {"position": self.x[:n], "velocity": self.v[:n], "damage": self.damage}
+        arrays = {"position": self.x[:n], "velocity": self.v[:n], "damage": self.damage,
+                  "deviator": self.deviator, "material_state": self.material_state}
         e = self.energy
         attrs = {"time": self.time, "step": self.step_count, "hourglass": e.hourglass, "viscous": e.viscous,
                  "boundary_work": e.boundary_work}
@@ -202,13 +219,14 @@ class Simulation:
         self.x[:n] = arrays["position"]
         self.v[:n] = arrays["velocity"]
         self.damage[:] = arrays["damage"]
+        self.deviator[:] = arrays["deviator"]
+        self.material_state[:] = arrays["material_state"]
         self.time, self.step_count = float(attrs["time"]), int(attrs["step"])
         for key in ("hourglass", "viscous", "boundary_work"):
             setattr(self.energy, key, float(attrs[key]))
         self.update_correction()
         self.compute_forces()
         self._hourglass_power = self._power(self.hourglass_force)
-        self._viscous_power = self._power(self.viscous_force)
         self.measure_energy()
 
     # ------------------------------------------------------------------ what output sees
@@ -284,7 +302,7 @@ def run(deck: Deck, output: str | Path | None = None, progress: bool = True, str
     path = Path(output or deck.output.file)
 
     gauge_hist = {g.name: {q: [] for q in ["time"] + g.record} for g in s.gauges}
-    energy_keys = ("time", "kinetic", "strain", "contact", "hourglass", "viscous", "boundary_work", "total")
+    energy_keys = ("time", "kinetic", "strain", "internal", "contact", "hourglass", "viscous", "boundary_work", "total")
     energy_hist = {k: [] for k in energy_keys}
     e0 = _resume(sim, Path(restart), path, gauge_hist, energy_hist) if restart else None
 

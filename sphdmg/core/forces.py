@@ -17,7 +17,7 @@ from .kernel import dw_dr, w
 @jit(parallel=True)
 def bond_forces(x, v, X, volume, density, J, sound_speed, offsets, neighbours, damage, h, dim, n, M, F,
                 hourglass_modulus, hourglass_coefficient, viscosity_linear, viscosity_quadratic,
-                force, hourglass_force, viscous_force):
+                force, hourglass_force, viscous_force, viscous_heat):
     """Internal force on every real particle, and its hourglass and viscous parts.
 
     Hourglass control (Ganzenmueller 2015): the current bond x_ij is compared with
@@ -26,13 +26,15 @@ def bond_forces(x, v, X, volume, density, J, sound_speed, offsets, neighbours, d
 
     Artificial viscosity (Monaghan, linear + quadratic): a pressure
     Pi_ij = (-a c mu + b mu^2) / rho between approaching particles,
-    mu = h v_ij.x_ij / (r^2 + 0.01 h^2), acting along the current bond.
+    mu = h v_ij.x_ij / (r^2 + 0.01 h^2), acting along the current bond. The power
+    it dissipates, f_ij . (v_j - v_i), is shared equally as heat by i and j.
     """
     viscous = viscosity_linear > 0.0 or viscosity_quadratic > 0.0
     for i in prange(n):
         f0 = f1 = f2 = 0.0
         q0 = q1 = q2 = 0.0
         p0 = p1 = p2 = 0.0
+        heat = 0.0
         for k in range(offsets[i], offsets[i + 1]):
             intact = 1.0 - damage[k]
             if intact <= 0.0:
@@ -75,6 +77,7 @@ def bond_forces(x, v, X, volume, density, J, sound_speed, offsets, neighbours, d
                     p0 += c * x0
                     p1 += c * x1
                     p2 += c * x2
+                    heat += 0.5 * c * approach
         force[i, 0] = f0 + q0 + p0
         force[i, 1] = f1 + q1 + p1
         force[i, 2] = f2 + q2 + p2
@@ -84,6 +87,7 @@ def bond_forces(x, v, X, volume, density, J, sound_speed, offsets, neighbours, d
         viscous_force[i, 0] = p0
         viscous_force[i, 1] = p1
         viscous_force[i, 2] = p2
+        viscous_heat[i] = heat
 
 
 @jit

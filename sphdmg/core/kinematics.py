@@ -9,6 +9,7 @@ from numba import prange
 
 from .._jit import jit
 from ..materials.elastic import svk_stress
+from ..materials.plastic_hydro import update as plastic_hydro_update
 from .kernel import dw_dr
 from .linalg import det3, inv3, matmul3, matmul3_bt
 
@@ -42,13 +43,20 @@ def correction(X, volume, offsets, neighbours, damage, h, dim, n, Linv, supporte
             Linv[i, :, :] = 0.0
 
 
+MODEL_ELASTIC, MODEL_PLASTIC_HYDRO = 0, 1
+
+
 @jit(parallel=True)
-def deformation_and_stress(x, X, volume, offsets, neighbours, damage, h, dim, n,
-                           Linv, supported, material, stiffness, axes, F, J, M, sigma, strain_energy):
-    """F_i, J_i = det F_i, Cauchy sigma_i, M_i = P_i Linv_i (what the force pass
-    needs) and the strain energy density, for every real particle. Writes row i only."""
+def deformation_and_stress(x, v, X, volume, offsets, neighbours, damage, h, dim, n, dt, Linv, supported,
+                           material, model, stiffness, params, axes,
+                           F, J, M, sigma, deviator, state, stored_energy, sound_speed, need_rate):
+    """F_i (and its rate when a rate-form material needs it), J_i, Cauchy sigma_i,
+    M_i = P_i Linv_i (what the force pass needs) and the energy stored per
+    reference volume (elastic strain energy, or internal energy), for every real
+    particle. Writes row i only."""
     for i in prange(n):
         Fr = np.zeros((3, 3))
+        Fdr = np.zeros((3, 3))
         for k in range(offsets[i], offsets[i + 1]):
             if damage[k] >= 1.0:
                 continue
@@ -62,6 +70,12 @@ def deformation_and_stress(x, X, volume, offsets, neighbours, damage, h, dim, n,
                 Fr[a, 0] += dxa * g0
                 Fr[a, 1] += dxa * g1
                 Fr[a, 2] += dxa * g2
+            if need_rate:
+                for a in range(3):
+                    dva = v[j, a] - v[i, a]
+                    Fdr[a, 0] += dva * g0
+                    Fdr[a, 1] += dva * g1
+                    Fdr[a, 2] += dva * g2
         Fi = F[i]
         matmul3_bt(Fr, Linv[i], Fi)
         for a in range(dim, 3):
@@ -71,8 +85,15 @@ def deformation_and_stress(x, X, volume, offsets, neighbours, damage, h, dim, n,
             # no support, no stress: the particle still moves and still touches
             M[i, :, :] = 0.0
             sigma[i, :, :] = 0.0
-            strain_energy[i] = 0.0
+            stored_energy[i] = 0.0
             continue
         P = np.empty((3, 3))
-        strain_energy[i] = svk_stress(Fi, axes[i], stiffness[material[i]], P, sigma[i])
+        mat = material[i]
+        if model[mat] == MODEL_PLASTIC_HYDRO:
+            Fdot = np.empty((3, 3))
+            matmul3_bt(Fdr, Linv[i], Fdot)
+            stored_energy[i] = plastic_hydro_update(Fi, Fdot, dt, params[mat], deviator[i], state[i], sigma[i], P)
+            sound_speed[i] = state[i, 4]
+        else:
+            stored_energy[i] = svk_stress(Fi, axes[i], stiffness[mat], P, sigma[i])
         matmul3(P, Linv[i], M[i])

@@ -160,7 +160,43 @@ class OrthotropicElastic(Model):
         return self
 
 
-Material = Annotated[Union[LinearElastic, OrthotropicElastic], Field(discriminator="model")]
+class MieGruneisenEOS(Model):
+    """Mie-Grueneisen in Steinberg's form: Us = C0 + S1 up + S2 up^2/Us + S3 up^3/Us^2,
+    Grueneisen gamma0 with first-order volume correction b."""
+
+    type: Literal["mie_gruneisen"]
+    c0: quantity("velocity", gt=0)
+    s1: Real = 0.0
+    s2: Real = 0.0
+    s3: Real = 0.0
+    gamma0: Real = 0.0
+    b: Real = 0.0
+
+
+class LinearEOS(Model):
+    """p = K (1/J - 1): a linear pressure for tests."""
+
+    type: Literal["linear"]
+    bulk_modulus: PositivePressure
+
+
+EOSModel = Annotated[Union[MieGruneisenEOS, LinearEOS], Field(discriminator="type")]
+
+
+class ElasticPlasticHydro(Model):
+    """J2 plasticity with radial return and linear hardening (Jaumann rate for the
+    deviator) over an equation of state for the pressure."""
+
+    model: Literal["elastic_plastic_hydro"]
+    density: PositiveDensity
+    shear_modulus: PositivePressure
+    yield_stress: quantity("pressure", ge=0) = Field(description="initial yield stress Y0 (0: no deviatoric strength)")
+    hardening_modulus: quantity("pressure", ge=0) = 0.0
+    eos: EOSModel
+    notes: str | None = None
+
+
+Material = Annotated[Union[LinearElastic, OrthotropicElastic, ElasticPlasticHydro], Field(discriminator="model")]
 
 
 # ---------------------------------------------------------------- geometry

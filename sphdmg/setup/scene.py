@@ -15,6 +15,8 @@ from scipy.spatial import cKDTree
 
 from ..deck import models as m
 from ..deck.load import DeckError
+from ..core.kinematics import MODEL_ELASTIC, MODEL_PLASTIC_HYDRO
+from ..materials import plastic_hydro
 from ..materials.elastic import isotropic_stiffness, orthotropic_stiffness
 from . import geometry as geo
 
@@ -41,6 +43,8 @@ class Scene:
     velocity: np.ndarray  # (n, 3) initial
     material: np.ndarray  # (n_total,) index into stiffness
     stiffness: np.ndarray  # (n_materials, 6, 6) in material axes
+    model: np.ndarray  # (n_materials,) MODEL_ELASTIC or MODEL_PLASTIC_HYDRO
+    params: np.ndarray  # (n_materials, N_PARAMS) rate-form material parameters
     axes: np.ndarray  # (n_total, 3, 3) rows a, b, c
     wave_speed: np.ndarray  # (n_total,) largest longitudinal speed of the material
     density: np.ndarray  # (n_total,) reference density
@@ -70,8 +74,17 @@ class Scene:
 
 
 def _material_data(material) -> tuple[np.ndarray, float, float, float]:
-    """(stiffness C, density, longitudinal wave speed bound, hourglass modulus)."""
-    if isinstance(material, m.LinearElastic):
+    """(stiffness C, density, longitudinal wave speed bound, hourglass modulus).
+
+    For a rate-form material C is the isotropic stiffness of its initial elastic
+    response (K from the EOS, G): it gives the wave speed and the contact and
+    hourglass moduli, not the stress."""
+    if isinstance(material, m.ElasticPlasticHydro):
+        K, G = plastic_hydro.bulk_modulus(material), material.shear_modulus
+        E = 9.0 * K * G / (3.0 * K + G)
+        C = isotropic_stiffness(E, (3.0 * K - 2.0 * G) / (2.0 * (3.0 * K + G)))
+        modulus = E
+    elif isinstance(material, m.LinearElastic):
         C = isotropic_stiffness(material.youngs_modulus, material.poisson_ratio)
         modulus = material.youngs_modulus
     else:
@@ -157,6 +170,11 @@ def build_scene(deck: m.Deck) -> Scene:
     offsets, neighbours = _bonds(X, h, body_id, n)
 
     stiffness = np.array([d[0] for d in mat_data])
+    materials = [deck.materials[k] for k in material_names]
+    model = np.array([MODEL_PLASTIC_HYDRO if isinstance(x, m.ElasticPlasticHydro) else MODEL_ELASTIC for x in materials],
+                     np.int64)
+    params = np.array([plastic_hydro.pack(x) if isinstance(x, m.ElasticPlasticHydro) else
+                       np.zeros(plastic_hydro.N_PARAMS) for x in materials])
     wave = np.array([d[2] for d in mat_data])[material]
     hg_modulus = np.array([d[3] for d in mat_data])[material]
 
@@ -164,7 +182,7 @@ def build_scene(deck: m.Deck) -> Scene:
     contact = _contact(deck, names, body_id, volume, mass, mat_data, material_names)
     gauges = _gauges(deck, X[:n], body_id[:n], names)
     return Scene(dim=dim, n=n, body_names=names, X=np.ascontiguousarray(X), volume=volume, h=h, body=body_id,
-                 mass=mass, velocity=velocity, material=material, stiffness=stiffness, axes=np.ascontiguousarray(axes),
+                 mass=mass, velocity=velocity, material=material, stiffness=stiffness, model=model, params=params, axes=np.ascontiguousarray(axes),
                  wave_speed=wave, density=density[material], hourglass_modulus=hg_modulus, offsets=offsets, neighbours=neighbours,
                  ghost_source=ghost_source, ghost_R=ghost_R, ghost_t=ghost_t,
                  constraint_index=ci, constraint_mask=cm, constraint_value=cv, gauges=gauges, **contact)
