@@ -159,7 +159,7 @@ MESSAGES = [
     ("unknown_material_field", _set("materials", "steel", "colour", value=1),
      "materials.steel.colour: unknown field; expected one of: model, density, youngs_modulus, poisson_ratio, notes"),
     ("unknown_material_model", _set("materials", "steel", "model", value="rubber"),
-     "materials.steel: unknown model 'rubber'; expected one of 'linear_elastic', 'orthotropic_elastic'"),
+     "materials.steel: unknown model 'rubber'; expected one of 'linear_elastic', 'orthotropic_elastic', 'elastic_plastic_hydro'"),
     ("missing_material_model", _delete("materials", "steel", "model"),
      "materials.steel: required field 'model' is missing"),
     ("unknown_velocity_type", _set("bodies", "flyer", "velocity", value={"type": "spin"}),
