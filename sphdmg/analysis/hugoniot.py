@@ -837,3 +837,11 @@ def flyer_plate_facts(v_impact: float = 304.0, flyer_length: float = 5e-3, targe
 
 if __name__ == "__main__":
     print(flyer_plate_facts().table())
+
+
+def from_deck(material) -> Material:
+    """The analysis' view of a deck's ``elastic_plastic_hydro`` material (its own EOS
+    parameters), so a test compares the solver with the answer for the deck it ran."""
+    eos = material.eos
+    return Material(material.model, MieGruneisen(material.density, eos.c0, eos.s1, eos.s2, eos.s3, eos.gamma0, eos.b),
+                    material.shear_modulus, material.yield_stress)
