@@ -7,14 +7,17 @@ Reference and what to expect. At L/H = 10 the beam is not slender: the
 Timoshenko first mode (shear, kappa = 5/6, and rotary inertia; plane-strain
 E / (1 - nu^2)) lies 0.95 % below Euler-Bernoulli, so a converged plane-strain
 solid oscillates with a period about 1 % (plus a little clamp-root compliance)
-longer than the reference. Measured with hourglass coefficient 10 (period error
-against Euler-Bernoulli):
+longer than the reference. Measured (period error against Euler-Bernoulli, from
+the zero crossings of the tip velocity):
 
-    H / spacing    6        10
-    period       +2.62 %  +1.82 %
+    H / spacing          6         10        20
+    hourglass 10      +2.60 %   +1.82 %   +1.10 %
+    hourglass 1       +13.7 %   +5.96 %   +2.29 %
+    hourglass 0       +15.9 %   +6.71 %   +2.52 %
 
-and without hourglass control +15.9 % and +6.7 %: at a few particles through the
-thickness the SPH bending stiffness is too low, and the Ganzenmueller springs
+At a few particles through the thickness the SPH bending stiffness is too low
+(without hourglass control the error falls about as spacing^2, towards roughly
++1.1 %, the Timoshenko value plus root compliance); the Ganzenmueller springs
 restore much of it. The amplitude does not matter at v_f = 0.01: v_f = 0.001,
 0.003, 0.01 give the same period to 0.01 %.
 
@@ -24,7 +27,11 @@ achieves, with 0.9 points of margin so that small, legitimate changes of the
 scheme (kernel, hourglass form, time step) do not trip it while a broken bending
 response (no hourglass control gives +16 %) or a broken clamp does. The slow
 test runs the example as it is (H / spacing = 10) and asserts the 3 % target;
-run it with ``-m slow``.
+run it with ``-m slow`` (about 40 s more).
+
+Timing: about 9 s for the coarse run on 2 idle cores. With numba's OpenMP layer
+and its default spin-waiting, another busy process on the same cores made the
+same run take 120 s; ``OMP_WAIT_POLICY=PASSIVE`` brings it back to 9 s.
 """
 
 from __future__ import annotations
@@ -84,7 +91,7 @@ def coarse():
 # ---------------------------------------------------------------- the period estimators
 
 
-def _noisy_sine(T=0.25, offset=0.3, n=4001, periods=2.3, ripple=0.03):
+def _noisy_sine(T=0.25, offset=0.3, n=4001, periods=2.3, ripple=0.05):
     t = np.linspace(0.0, periods * T, n)
     y = offset + np.sin(2 * np.pi * t / T + 0.4) + ripple * np.sin(2 * np.pi * 37.3 * t / T)
     return t, y
@@ -154,29 +161,20 @@ def test_coarse_plate_keeps_its_amplitude_and_energy(coarse):
     # elastic and inviscid: the tip velocity amplitude stays (the gauge particle sits at x = L - dx/2)
     assert coarse["amplitude"] == pytest.approx(v0, rel=0.05)
     total = r.energy["total"]  # kinetic + strain + hourglass springs; the clamp does no work
-    assert np.max(np.abs(total / total[0] - 1)) < 5e-3
+    assert np.max(np.abs(total / total[0] - 1)) < 2e-4  # measured 1.3e-5
 
 
-@pytest.mark.xfail(reason="solver bookkeeping: impose_velocity counts -1/2 m v^2 of the kick a fixed particle "
-                          "receives before it is reset as boundary work, every half step, although a fixed "
-                          "particle never moves; the summary's energy_drift of this run is about +29 (2900 %)",
-                   strict=False)
 def test_fixed_clamp_does_no_work(coarse):
+    """A clamp never moves, so it does no work and the summary's energy balance closes."""
     s = coarse["result"].summary
     assert abs(s["boundary_work"]) < 1e-3 * s["energy_initial"]
     assert abs(s["energy_drift"]) < 5e-3
 
 
-def _slow_selected(config) -> bool:
-    return "slow" in (config.getoption("markexpr") or "")
-
-
 @pytest.mark.slow
-def test_plate_period_within_3_percent(request, coarse):
+def test_plate_period_within_3_percent(coarse):
     """The example as it is (H / spacing = 10, 1050 particles): the 3 % target, and
     closer to Euler-Bernoulli than the coarse run (the error falls with the spacing)."""
-    if not _slow_selected(request.config):
-        pytest.skip("slow: run with -m slow")
     full = _run()
     _report("H/10", full)
     assert abs(full["error"]) <= TARGET, f"period error {100 * full['error']:+.2f} %"

@@ -37,8 +37,8 @@ def _symmetric_impact(dim, velocity, spacing="50 um", target="40 mm", gauges=(),
             if "velocity" in b:
                 b["velocity"] = [0, 0, velocity]
         d["boundaries"] = [{"type": "symmetry", "point": p, "normal": n}
-                           for p, n in (([0, 0, 0], [1, 0, 0]), ([w, 0, 0], [1, 0, 0]),
-                                        ([0, 0, 0], [0, 1, 0]), ([0, w, 0], [0, 1, 0]))]
+                           for p, n in (([0, 0, 0], [1, 0, 0]), ([w, 0, 0], [-1, 0, 0]),
+                                        ([0, 0, 0], [0, 1, 0]), ([0, w, 0], [0, -1, 0]))]
         for g in d["gauges"].values():
             g["at"] = [1.5 * s, 1.5 * s, g["at"][0]]
             g["record"] = ["stress_zz", "velocity_z"]

@@ -58,8 +58,8 @@ def test_column_with_four_symmetry_planes_is_uniaxial_strain():
         if "velocity" in body:
             body["velocity"] = [0, 0, body["velocity"][0]]
     column["boundaries"] = [{"type": "symmetry", "point": p, "normal": n}
-                            for p, n in (([0, 0, 0], [1, 0, 0]), ([w, 0, 0], [1, 0, 0]),
-                                         ([0, 0, 0], [0, 1, 0]), ([0, w, 0], [0, 1, 0]))]
+                            for p, n in (([0, 0, 0], [1, 0, 0]), ([w, 0, 0], [-1, 0, 0]),
+                                         ([0, 0, 0], [0, 1, 0]), ([0, w, 0], [0, -1, 0]))]
     column["gauges"] = {"mid": {"body": "target", "at": [w / 2, w / 2, 0.005], "record": ["stress_zz"]}}
     end = {"time.end": "2.8 us"}
     r3 = run(deck_from(column, **end), write=False, progress=False)

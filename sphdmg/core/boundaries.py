@@ -34,13 +34,14 @@ def mirror_tensor(T, n_real, source, R):
 
 @jit
 def impose_velocity(v, mass, index, mask, value):
-    """Set constrained velocity components; returns the kinetic energy this injected
-    (the work of the constraint forces), so the energy balance stays closed."""
+    """Set constrained velocity components; returns the work of the constraint:
+    its impulse m (v_set - v) times the imposed velocity. A fixed particle does no
+    work, whatever kick the step gave it before the reset."""
     work = 0.0
     for q in range(len(index)):
         i = index[q]
         for a in range(3):
             if mask[q, a]:
-                work += 0.5 * mass[i] * (value[q, a] * value[q, a] - v[i, a] * v[i, a])
+                work += mass[i] * (value[q, a] - v[i, a]) * value[q, a]
                 v[i, a] = value[q, a]
     return work

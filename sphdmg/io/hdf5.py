@@ -16,6 +16,7 @@ and shapes here must not drift:
 from __future__ import annotations
 
 import json
+import time as time_module
 from pathlib import Path
 
 import h5py
@@ -24,6 +25,7 @@ import numpy as np
 from .xdmf import write_xdmf_from_file
 
 _STANDARD = ("position", "velocity", "stress", "damage", "body")
+XDMF_EVERY_SECONDS = 3.0
 
 
 class OutputWriter:
@@ -43,6 +45,7 @@ class OutputWriter:
                 if self._snapshots[name].attrs["time"] > resume_after:
                     del self._snapshots[name]
         self._count = len(self._snapshots)
+        self._xdmf_written = -float("inf")
 
     # -- snapshots ---------------------------------------------------------
 
@@ -72,8 +75,11 @@ class OutputWriter:
         self._count += 1
 
         self._file.flush()
-        # Keep the XDMF in step so a run can be opened in ParaView while it goes.
-        write_xdmf_from_file(self._file)
+        # Keep the XDMF nearly in step so a run can be opened in ParaView while it
+        # goes; rewriting it costs O(snapshots), so at most every few seconds.
+        if time_module.monotonic() - self._xdmf_written > XDMF_EVERY_SECONDS:
+            write_xdmf_from_file(self._file)
+            self._xdmf_written = time_module.monotonic()
         return name
 
     # -- time series ---------------------------------------------------------

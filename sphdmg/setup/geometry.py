@@ -49,6 +49,14 @@ def contains(geometry, points: np.ndarray, dim: int, tol: float = 0.0) -> np.nda
     raise TypeError(geometry)
 
 
+def _coordinate_axis(geometry) -> int | None:
+    if not isinstance(geometry, m.Cylinder):
+        return None
+    d = np.abs(np.subtract(geometry.end, geometry.start))
+    k = int(np.argmax(d))
+    return k if np.all(np.delete(d, k) == 0) else None
+
+
 def smallest_extent(geometry, dim: int) -> float:
     if isinstance(geometry, m.Sphere):
         return 2.0 * geometry.radius
@@ -74,6 +82,14 @@ def lattice(geometry, spacing: float, dim: int) -> tuple[np.ndarray, np.ndarray]
         half = np.ceil((hi - lo) / (2 * spacing)).astype(int)
         axes = [centre[k] + (np.arange(-half[k], half[k]) + 0.5) * spacing for k in range(dim)]
         volume = spacing**dim
+        along = _coordinate_axis(geometry)
+        if along is not None:
+            # a cylinder along a coordinate axis: whole cells between its end faces, so a
+            # symmetry plane or a wall can sit on an end face
+            n = max(1, int(np.rint((hi[along] - lo[along]) / spacing)))
+            cell = (hi[along] - lo[along]) / n
+            axes[along] = lo[along] + (np.arange(n) + 0.5) * cell
+            volume = spacing ** (dim - 1) * cell
     grid = np.meshgrid(*axes, indexing="ij")
     pts = np.stack([g.ravel() for g in grid], axis=1)
     if not isinstance(geometry, (m.Box, m.Laminate)):

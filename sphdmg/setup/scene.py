@@ -154,6 +154,8 @@ def build_scene(deck: m.Deck) -> Scene:
         VEL.append(_initial_velocity(body, pos, dim))
     X, volume, h, body_id = np.concatenate(X), np.concatenate(V), np.concatenate(H), np.concatenate(B)
     material, axes, velocity = np.concatenate(MAT), np.concatenate(AX), np.concatenate(VEL)
+    keep = _modelled_side(deck, X, h)
+    X, volume, h, body_id, material, axes, velocity = (a[keep] for a in (X, volume, h, body_id, material, axes, velocity))
     n = len(X)
     density = np.array([d[1] for d in mat_data])
     mass = volume * density[material]
@@ -188,6 +190,21 @@ def build_scene(deck: m.Deck) -> Scene:
                  constraint_index=ci, constraint_mask=cm, constraint_value=cv, gauges=gauges, **contact)
 
 
+def _modelled_side(deck: m.Deck, X, h) -> np.ndarray:
+    """A symmetry plane's normal points into the modelled half: particles behind it
+    are cut away, so a quarter model can be given as the whole sphere or cylinder."""
+    keep = np.ones(len(X), bool)
+    for k, bnd in enumerate(deck.boundaries):
+        if isinstance(bnd, m.Symmetry):
+            _, _, p, nrm = _reflection(bnd.point, bnd.normal, deck.dimension)
+            d = (X - p) @ nrm
+            if np.any(np.abs(d) < 1e-9 * h):
+                raise DeckError([(f"boundaries.{k}.point", "particles lie on this symmetry plane: put it on a face "
+                                  "of the particle lattice (half a spacing from the nearest particles)")])
+            keep &= d > 0.0
+    return keep
+
+
 def _ghosts(deck: m.Deck, X, h, body_id):
     """Images of the particles within the kernel support of each symmetry plane.
 
@@ -205,11 +222,6 @@ def _ghosts(deck: m.Deck, X, h, body_id):
         R, t, p, nrm = _reflection(bnd.point, bnd.normal, dim)
         P = np.array(pos)
         d = (P - p) @ nrm
-        side = np.sign(d[: len(X)])
-        if np.any(np.abs(d[: len(X)]) < 1e-9 * h[: len(X)]):
-            raise DeckError([(f"boundaries.{k}.point", "particles lie on this symmetry plane: put it on a face of the body")])
-        if np.any(side > 0) and np.any(side < 0):
-            raise DeckError([(f"boundaries.{k}.point", "bodies lie on both sides of this symmetry plane: model one side only")])
         near = np.nonzero(np.abs(d) < 2.0 * h[np.array(src)])[0]
         for q in near:
             s = src[q]
