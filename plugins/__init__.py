@@ -1,8 +1,7 @@
 """Built-in damage laws of sphdmg, shipped in the same wheel as `sphdmg_plugins`.
 
-They are loaded through the entry-point group ``sphdmg``, exactly as a
-third-party plugin is, so a built-in law has no privilege a user's law lacks.
-The laws themselves (Cochran-Banner, max-stress, von Mises, Chang-Chang and the
-visibility rules) land with the damage-plugin work; until then the group holds
-this package only.
+One module per law, each loaded through its own entry point of the group
+``sphdmg``, exactly as a third-party plugin is: a built-in law has no privilege
+a user's law lacks. The modules import `sphdmg.hookspecs` and nothing else of
+the core.
 """

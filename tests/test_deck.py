@@ -77,7 +77,7 @@ BAD_DECKS = [
     ("malformed_json", _malformed,
      ["(deck): malformed JSON at line 1, column 2: Expecting property name enclosed in double quotes"]),
     ("unknown_field", _set("bodies", "flyer", "colour", value="red"),
-     ["bodies.flyer.colour: unknown field; expected one of: material, spacing, geometry, velocity, axes"]),
+     ["bodies.flyer.colour: unknown field; expected one of: material, spacing, geometry, velocity, axes, damage"]),
     ("poisson_ratio_too_large", _set("materials", "steel", "poisson_ratio", value=0.6),
      ["materials.steel.poisson_ratio: must be less than 0.5, got 0.6"]),
     ("spacing_larger_than_body", _set("bodies", "flyer", "spacing", value=0.01),

@@ -5,13 +5,14 @@ history, the tension at the target mid-plane, and energy conservation."""
 import numpy as np
 import pytest
 
-from conftest import ROOT, deck_from, example
+from conftest import deck_from, example
 from sphdmg.analysis.elastic_impact import crossing_time, plateau
 from sphdmg.analysis.hugoniot import flyer_plate_facts, from_deck
+from sphdmg.analysis.reference import reference_history
 from sphdmg.simulation import run
 
 DECK = example("flyer_plate_1d.json")
-REFERENCE = ROOT.parent / "shared" / "reference" / "flyer_plate_gauge_no_spall.csv"
+REFERENCE = reference_history("no_spall")
 
 
 @pytest.fixture(scope="module")
@@ -45,7 +46,7 @@ def test_whole_history_close_to_the_converged_reference(flyer_plate):
     """L1 over 0-8 us / (plateau x window); the reference gauge sits 0.15 mm into the PMMA,
     ours 0.175 mm (docs/decisions.md), which alone accounts for about 0.3 %."""
     r, facts = flyer_plate
-    t_ref, s_ref = np.loadtxt(REFERENCE, delimiter=",", skiprows=1).T
+    t_ref, s_ref = REFERENCE
     g = r.gauges["pmma"]
     s = np.interp(t_ref, g["time"], g["stress_xx"])
     error = np.trapezoid(np.abs(s - s_ref), t_ref) / (0.768e9 * t_ref[-1])

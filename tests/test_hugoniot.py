@@ -4,17 +4,16 @@ DESIGN.md §8, and the converged reference gauge histories in ../shared/referenc
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
 
+from sphdmg.analysis.reference import reference_history
 from sphdmg.analysis.hugoniot import (
     AL6061_T6, PMMA, Material, MaterialState, MieGruneisen, State, acoustic_spall_tension,
     compression, flyer_plate_facts, impedance_match, release, riemann, shock, transmission,
 )
 
-REFERENCE = Path(__file__).resolve().parents[2] / "shared" / "reference"
 GPA = 1e9
 US = 1e-6
 COPPER = Material("Cu OFHC", MieGruneisen(8930.0, 3940.0, 1.489, 0.0, 0.0, 2.02, 0.47), 47.7e9, 0.12e9)
@@ -30,11 +29,7 @@ def facts():
 
 
 def _gauge(name):
-    path = REFERENCE / name
-    if not path.exists():
-        pytest.skip(f"reference history {path} not present")
-    d = np.loadtxt(path, delimiter=",", skiprows=1)
-    return d[:, 0], d[:, 1]
+    return reference_history(name.removeprefix("flyer_plate_gauge_").removesuffix(".csv"))
 
 
 def _mean(t, s, a, b):

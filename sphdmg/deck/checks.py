@@ -91,6 +91,7 @@ def cross_check(deck: m.Deck, base_dir: Path) -> list[tuple[str, str]]:
             issues.append((f"{p}.material", f"a laminate needs an orthotropic_elastic material, '{body.material}' is {material.model}"))
         if orthotropic and body.axes is None and not isinstance(body.geometry, m.Laminate):
             issues.append((f"{p}.axes", f"material '{body.material}' is orthotropic: give the material axes a and b"))
+        issues += _damage_issues(p, body)
 
     def body_ref(path, name):
         if name is not None and name not in deck.bodies:
@@ -119,6 +120,23 @@ def cross_check(deck: m.Deck, base_dir: Path) -> list[tuple[str, str]]:
         issues.append(("output.file", f"cannot write '{deck.output.file}': permission denied"))
     if not issues:
         issues += _overlaps(deck)
+    return issues
+
+
+def _damage_issues(path: str, body) -> list[tuple[str, str]]:
+    from ..registry import get_registry
+
+    damage = getattr(body, "damage", None)
+    if damage is None:
+        return []
+    laws = get_registry()
+    has_axes = body.axes is not None or isinstance(body.geometry, m.Laminate)
+    issues = []
+    for kind in ("initiation", "growth"):
+        name = getattr(damage, kind).law
+        if laws.laws(kind)[name].law.needs_axes and not has_axes:
+            issues.append((f"{path}.damage.{kind}.law", f"'{name}' reads the stress in material axes: the body needs "
+                           "axes (an orthotropic material, a laminate, or an axes block)"))
     return issues
 
 

@@ -61,17 +61,17 @@ def _union_member(tp, tag):
     return None
 
 
-def _walk(loc: tuple):
+def _walk(loc: tuple, model):
     """Follow a pydantic error location through the deck's types: (indices of
     the union-tag steps, the type at the end), or None where the types give out."""
     try:
-        return _walk_types(loc)
+        return _walk_types(loc, model)
     except Exception:  # reporting an error must not fail: fall back to guessing from the data
         return None
 
 
-def _walk_types(loc: tuple):
-    tp, tags = Deck, set()
+def _walk_types(loc: tuple, model):
+    tp, tags = model, set()
     for k, step in enumerate(loc):
         tp = _unwrap(tp)
         origin = typing.get_origin(tp)
@@ -91,10 +91,10 @@ def _walk_types(loc: tuple):
     return tags, _unwrap(tp)
 
 
-def _clean_loc(data, loc: tuple) -> str:
+def _clean_loc(data, loc: tuple, model=Deck) -> str:
     """JSON path of a pydantic error location, without the union-tag steps
     pydantic inserts (``materials.steel.linear_elastic.density``)."""
-    walked = _walk(loc)
+    walked = _walk(loc, model)
     if walked is not None:
         return ".".join(str(step) for k, step in enumerate(loc) if k not in walked[0])
     parts, node = [], data  # the types give out (a plugin's free-form part): guess from the data
@@ -135,12 +135,12 @@ _BOUNDS = {"greater_than": ("gt", "greater than"), "greater_than_equal": ("ge", 
            "less_than": ("lt", "less than"), "less_than_equal": ("le", "at most")}  # fmt: skip
 
 
-def _message(err: dict) -> str:
+def _message(err: dict, deck_model=Deck) -> str:
     kind = err["type"]
     if kind == "missing":
         return "required field is missing"
     if kind == "extra_forbidden":
-        walked = _walk(tuple(err["loc"][:-1]))
+        walked = _walk(tuple(err["loc"][:-1]), deck_model)
         model = walked[1] if walked else None
         if isinstance(model, type) and issubclass(model, BaseModel):
             names = ", ".join(f.alias or name for name, f in model.model_fields.items())
@@ -173,11 +173,14 @@ def _message(err: dict) -> str:
     return err["msg"]
 
 
-def _from_validation_error(exc: ValidationError, data) -> list[tuple[str, str]]:
+def _from_validation_error(exc: ValidationError, data, model=Deck, broken: dict | None = None):
     issues, seen = [], set()
     for err in exc.errors():
-        path = _clean_loc(data, err["loc"])
-        key = (path, _message(err))
+        path = _clean_loc(data, err["loc"], model)
+        message = _message(err, model)
+        if broken and err["type"] == "union_tag_invalid":
+            message += "; plugins that failed to load: " + "; ".join(f"{k} ({v})" for k, v in broken.items())
+        key = (path, message)
         if key not in seen:
             seen.add(key)
             issues.append(key)
@@ -217,14 +220,21 @@ def apply_overrides(data: dict, overrides: list[str]) -> dict:
 
 def parse_deck(data, source: str | None = None, base_dir: Path | None = None) -> Deck:
     """Validate a deck given as a dict: models, then cross-field checks."""
+    from ..registry import RegistryError, get_registry
+    from .assemble import deck_model
     from .checks import cross_check
 
     if not isinstance(data, dict):
         raise DeckError([("", f"a deck is a JSON object, got {type(data).__name__}")], source)
+    registry = get_registry()
     try:
-        deck = Deck.model_validate(data)
+        model = deck_model(registry)
+    except RegistryError as exc:
+        raise DeckError([("", f"plugins: {exc}")], source) from None
+    try:
+        deck = model.model_validate(data)
     except ValidationError as exc:
-        raise DeckError(_from_validation_error(exc, data), source) from None
+        raise DeckError(_from_validation_error(exc, data, model, registry.broken), source) from None
     issues = cross_check(deck, base_dir or Path.cwd())
     if issues:
         raise DeckError(issues, source)

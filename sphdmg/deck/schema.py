@@ -5,13 +5,13 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from .models import Deck
+from .assemble import deck_model
 
 SCHEMA_FILE = "deck.schema.json"
 
 
 def deck_schema() -> dict:
-    schema = Deck.model_json_schema(by_alias=True, mode="validation")
+    schema = deck_model().model_json_schema(by_alias=True, mode="validation")
     schema["$schema"] = "https://json-schema.org/draft/2020-12/schema"
     schema["title"] = "sphdmg deck"
     return schema

@@ -1,0 +1,153 @@
+"""The hook points of sphdmg and the law interface every damage plugin implements.
+
+Damage lives on bonds (eq. 18: the interaction area A_ij is scaled by 1 - w_ij).
+Three kinds of law decide it, one hook point each:
+
+- an **initiation criterion** gives a failure index per bond; at >= 1 the bond
+  starts to damage, irreversibly;
+- a **growth law** gives the new damage of a damaging bond, non-decreasing, <= 1;
+- a **visibility rule** may break more bonds of a particle when one reaches 1
+  (the paper's multiple-bond-break criterion).
+
+A plugin is a module or object with ``@hookimpl`` functions; each hook receives
+a ``register`` callback and calls it with law objects. Hooks run once, when the
+registry loads, never during a run: a law hands the core numba-jitted kernels
+(`Law.compile`), and the step calls those.
+
+Kernels and their fixed signatures (all arguments float64 arrays or scalars):
+
+``criterion(q, params) -> float``
+    q is the bond's row of quantities (see ``Q``), params the law's packed floats.
+``growth(q, params, state, damage) -> float``
+    ``state`` is the bond's row of ``state_size`` floats, which the law owns and may
+    update in place (e.g. accumulated volume); returns the new damage (the core
+    keeps the maximum of old and new, clipped to 1).
+``visibility(directions, lengths, failed, params, out) -> None``
+    for one particle with a bond that has just reached damage 1: ``directions[a]``
+    the unit reference direction of its bond a, ``lengths[a]`` its reference length,
+    ``failed[a]`` True where damage is 1; sets ``out[b] = True`` for bonds to break.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable, ClassVar
+
+import numpy as np
+import pluggy
+from pydantic import BaseModel
+
+PROJECT = "sphdmg"
+hookspec = pluggy.HookspecMarker(PROJECT)
+hookimpl = pluggy.HookimplMarker(PROJECT)
+
+
+class Q:
+    """Slots of a bond's quantity row ``q``; the core fills only those a law needs."""
+
+    TRACTION = 0  # T_ij = 1/2 (n.sigma_i.n + n.sigma_j.n), n the current bond direction (eqs. 19-20)
+    VON_MISES = 1  # 1/2 (von Mises_i + von Mises_j) (eq. 21)
+    MAX_PRINCIPAL = 2  # 1/2 (largest principal stress of i + of j)
+    STRESS_I = 3  # 6 slots: stress of i in its material axes, Voigt 11 22 33 23 13 12
+    STRESS_J = 9  # 6 slots: stress of j in i's material axes
+    DIRECTION = 15  # 3 slots: reference bond direction X_ij / |X_ij| in i's material axes
+    VOLUME_INCREMENT = 18  # dV_ij of this step, 1/2 (V0_i dJ_i + V0_j dJ_j) (eq. 23)
+    AREA = 19  # |A_ij| = V_i V_j |L_i^-1 grad W_ij| in the reference configuration (eq. 15)
+    STRETCH = 20  # |x_ij| / |X_ij| - 1, the bond's engineering strain
+    DT = 21  # the time step
+    SIZE = 22
+
+
+#: names a law may list in ``needs``, and the slots they fill
+QUANTITIES = {
+    "traction": (Q.TRACTION,),
+    "von_mises": (Q.VON_MISES,),
+    "max_principal": (Q.MAX_PRINCIPAL,),
+    "material_stress": tuple(range(Q.STRESS_I, Q.STRESS_J + 6)),
+    "material_direction": tuple(range(Q.DIRECTION, Q.DIRECTION + 3)),
+    "volume_increment": (Q.VOLUME_INCREMENT,),
+    "area": (Q.AREA,),
+    "stretch": (Q.STRETCH,),
+}
+
+
+@dataclass
+class Law:
+    """A damage law as a plugin registers it.
+
+    name
+        what a deck writes in ``law`` (or ``rule`` for a visibility rule)
+    config
+        a pydantic model with ``law: Literal[name]`` (``rule`` for visibility),
+        ``extra="forbid"``, and units and descriptions on its fields
+    compile
+        ``compile(config) -> (kernel, params)``: a numba ``@njit`` function with the
+        signature of its hook point, and a float64 array of parameters
+    needs
+        bond quantities the kernel reads (keys of ``QUANTITIES``); nothing else is computed
+    state_size
+        growth laws only: floats of per-bond state the law keeps
+    needs_axes
+        the law reads material axes, so the body must have them (orthotropic)
+    """
+
+    name: str
+    config: type[BaseModel]
+    compile: Callable[[BaseModel], tuple[Callable, np.ndarray]]
+    needs: frozenset[str] = frozenset()
+    state_size: int = 0
+    needs_axes: bool = False
+    kind: ClassVar[str] = ""
+
+
+class InitiationCriterion(Law):
+    kind = "initiation"
+
+
+class GrowthLaw(Law):
+    kind = "growth"
+
+
+class VisibilityRule(Law):
+    kind = "visibility"
+
+
+@hookspec
+def register_initiation_criteria(register: Callable[[InitiationCriterion], None]) -> None:
+    """Register damage initiation criteria.
+
+    Called once when the registry loads. Call ``register(InitiationCriterion(...))``
+    for each criterion; its kernel is ``criterion(q, params) -> float``, a failure
+    index where >= 1 starts damage on the bond.
+    """
+
+
+@hookspec
+def register_growth_laws(register: Callable[[GrowthLaw], None]) -> None:
+    """Register damage growth laws.
+
+    Called once when the registry loads. Call ``register(GrowthLaw(...))`` for each
+    law; its kernel is ``growth(q, params, state, damage) -> float``, the new damage
+    of a bond that is damaging, with ``state`` its ``state_size`` floats.
+    """
+
+
+@hookspec
+def register_visibility_rules(register: Callable[[VisibilityRule], None]) -> None:
+    """Register bond-break visibility rules (the paper's multiple-bond-break criteria).
+
+    Called once when the registry loads. Call ``register(VisibilityRule(...))`` for
+    each rule; its kernel is ``visibility(directions, lengths, failed, params, out)``,
+    run for a particle when one of its bonds has just reached damage 1.
+    """
+
+
+# What a plugin needs besides the hooks, so that it imports this module only:
+# the project's jit decorator (kernels are cached on disk like the core's) and the
+# field types that read units from decks ("1.2 GPa").
+from ._jit import jit  # noqa: E402
+from .deck.models import Model as Config  # noqa: E402  (extra="forbid")
+from .deck.models import Real, quantity  # noqa: E402
+
+__all__ = ["hookimpl", "hookspec", "Q", "QUANTITIES", "Law", "InitiationCriterion", "GrowthLaw",
+           "VisibilityRule", "jit", "Config", "Real", "quantity"]
