@@ -31,6 +31,7 @@ Kernels and their fixed signatures (all arguments float64 arrays or scalars):
 from __future__ import annotations
 
 from dataclasses import dataclass
+from enum import IntEnum
 from typing import Callable, ClassVar
 
 import numpy as np
@@ -42,8 +43,9 @@ hookspec = pluggy.HookspecMarker(PROJECT)
 hookimpl = pluggy.HookimplMarker(PROJECT)
 
 
-class Q:
-    """Slots of a bond's quantity row ``q``; the core fills only those a law needs."""
+class Q(IntEnum):
+    """Slots of a bond's quantity row ``q``; the core fills only those a law needs.
+    An IntEnum, so kernels can index with ``q[Q.TRACTION]`` in nopython mode."""
 
     TRACTION = 0  # T_ij = 1/2 (n.sigma_i.n + n.sigma_j.n), n the current bond direction (eqs. 19-20)
     VON_MISES = 1  # 1/2 (von Mises_i + von Mises_j) (eq. 21)

@@ -17,9 +17,11 @@ import numpy as np
 
 from .core.boundaries import impose_velocity, mirror_kinematics, mirror_tensor
 from .core.contact import contact_forces
+from .core.damage import damage_bonds, particle_measures, rows_with, symmetrise, visibility_bonds
 from .core.forces import bond_forces, hourglass_stiffness
 from .core.kinematics import MODEL_PLASTIC_HYDRO, correction, deformation_and_stress
 from .deck.models import Deck
+from .setup.laws import compile_damage
 from .setup.scene import SPRING_SAFETY, Scene, build_scene
 
 VOIGT = ((0, 0), (1, 1), (2, 2), (1, 2), (0, 2), (0, 1))
@@ -70,7 +72,7 @@ class Simulation:
         self.F[:] = np.eye(3)
         self.J = np.ones(nt)
         self.M = np.zeros((nt, 3, 3))
-        self.sigma = np.zeros((n, 3, 3))
+        self.sigma = np.zeros((nt, 3, 3))  # ghosts' rows mirrored only when damage laws read them
         self.stored_energy = np.zeros(n)
         self.deviator = np.zeros((n, 3, 3))
         # per particle: plastic strain, internal energy per reference volume, pressure, J, sound speed
@@ -94,6 +96,16 @@ class Simulation:
         self._has_contact = len(s.contact_candidates) > 0
         self._contact_cell = float(np.max(s.contact_distance)) if self._has_contact else 0.0
         self.spring_dt = min(s.contact_dt, self._hourglass_dt())
+        self.damage_laws = compile_damage(deck, s)
+        if self.damage_laws:
+            size = max(1, max(law.state_size for law in self.damage_laws))
+            self.bond_state = np.zeros((s.n_bonds, size))
+            self.damaging = np.zeros(s.n_bonds, np.bool_)
+            self.failed = np.zeros(s.n_bonds, np.bool_)
+            self.von_mises = np.zeros(nt)
+            self.max_principal = np.zeros(nt)
+            self._J_before = np.ones(nt)
+        self.stage_calls = {"damage": 0}
         self.update_correction()
         self.apply_constraints()
         self.compute_forces()
@@ -102,9 +114,12 @@ class Simulation:
 
     # ------------------------------------------------------------------ stages
 
-    def update_correction(self):
+    def update_correction(self, rows: np.ndarray | None = None):
+        """L^-1 from the intact bonds, for the particles in `rows` (default: all)."""
         s = self.scene
-        correction(s.X, s.volume, s.offsets, s.neighbours, self.damage, s.h, s.dim, s.n, self.Linv, self.supported)
+        rows = np.ones(s.n, np.bool_) if rows is None else rows
+        correction(s.X, s.volume, s.offsets, s.neighbours, self.damage, s.h, s.dim, s.n, self.Linv, self.supported,
+                   rows)
         if len(s.ghost_source):
             mirror_tensor(self.Linv, s.n, s.ghost_source, s.ghost_R)
             self.supported[s.n:] = self.supported[s.ghost_source]
@@ -115,6 +130,8 @@ class Simulation:
         s = self.scene
         if len(s.ghost_source):
             mirror_kinematics(self.x, self.v, s.n, s.ghost_source, s.ghost_R, s.ghost_t)
+        if self.damage_laws:
+            self._J_before[:] = self.J
         deformation_and_stress(self.x, self.v, s.X, s.volume, s.offsets, s.neighbours, self.damage, s.h, s.dim, s.n,
                                dt, self.Linv, self.supported, s.material, s.model, s.stiffness, s.params, s.axes,
                                self.F, self.J, self.M, self.sigma, self.deviator, self.material_state,
@@ -124,12 +141,44 @@ class Simulation:
             mirror_tensor(self.M, s.n, s.ghost_source, s.ghost_R)
             self.J[s.n:] = self.J[s.ghost_source]
             self.sound_speed[s.n:] = self.sound_speed[s.ghost_source]
+        if self.damage_laws:
+            self.damage_stage(dt)
         bond_forces(self.x, self.v, s.X, s.volume, s.density, self.J, self.sound_speed, s.offsets, s.neighbours,
                     self.damage, s.h, s.dim, s.n, self.M, self.F, s.hourglass_modulus, self.deck.hourglass.coefficient,
                     *self._viscosity, self.force, self.hourglass_force, self.viscous_force, self.viscous_heat)
         if self._has_contact:
             contact_forces(self.x, s.body, s.contact_candidates, s.n, s.dim, s.contact_allowed, s.contact_distance,
                            s.contact_stiffness, self._contact_cell, self.force, self.contact_energy)
+
+    def damage_stage(self, dt: float):
+        """DESIGN §4, between the stress update and the forces. Bonds that fail now
+        act in this step's forces; F and L see them from the next step on."""
+        s = self.scene
+        self.stage_calls["damage"] += 1
+        if len(s.ghost_source):
+            mirror_tensor(self.sigma, s.n, s.ghost_source, s.ghost_R)
+        if any(law.needs[1] or law.needs[2] for law in self.damage_laws):
+            particle_measures(self.sigma, s.n_total, self.von_mises, self.max_principal)
+        dJ = self.J - self._J_before
+        for law in self.damage_laws:
+            damage_bonds(law.first, law.last, law.criterion, law.criterion_params, law.growth, law.growth_params,
+                         law.needs, self.x, s.X, s.volume, s.offsets, s.neighbours, s.h, s.dim, self.Linv, self.sigma,
+                         s.axes, self.von_mises, self.max_principal, dJ, dt, self.damage, self.damaging,
+                         self.bond_state, self.failed)
+        if not self.failed.any():
+            return
+        for law in self.damage_laws:
+            if law.rule is not None:
+                visibility_bonds(law.first, law.last, law.rule, law.rule_params, s.X, s.offsets, s.neighbours,
+                                 self.damage, self.failed)
+        symmetrise(s.n, s.offsets, s.reverse, self.damage, self.failed)
+        changed = np.zeros(s.n, np.bool_)
+        rows_with(s.n, s.offsets, self.failed, changed)
+        self.update_correction(changed)
+        if len(s.ghost_source):
+            mirror_tensor(self.Linv, s.n, s.ghost_source, s.ghost_R)
+            self.supported[s.n:] = self.supported[s.ghost_source]
+        self.failed[:] = False
 
     def apply_constraints(self):
         s = self.scene
@@ -193,7 +242,7 @@ class Simulation:
 
     def check_finite(self):
         n = self.scene.n
-        for name, arr in (("velocity", self.v[:n]), ("position", self.x[:n]), ("stress", self.sigma)):
+        for name, arr in (("velocity", self.v[:n]), ("position", self.x[:n]), ("stress", self.sigma[:n])):
             bad = ~np.isfinite(arr.reshape(n, -1)).all(axis=1)
             if bad.any():
                 i = int(np.argmax(bad))
@@ -206,6 +255,8 @@ class Simulation:
         n = self.scene.n
         arrays = {"position": self.x[:n], "velocity": self.v[:n], "damage": self.damage,
                   "deviator": self.deviator, "material_state": self.material_state}
+        if self.damage_laws:
+            arrays.update(damaging=self.damaging, bond_state=self.bond_state)
         e = self.energy
         attrs = {"time": self.time, "step": self.step_count, "hourglass": e.hourglass, "viscous": e.viscous,
                  "boundary_work": e.boundary_work}
@@ -220,6 +271,9 @@ class Simulation:
         self.v[:n] = arrays["velocity"]
         self.damage[:] = arrays["damage"]
         self.deviator[:] = arrays["deviator"]
+        if self.damage_laws:
+            self.damaging[:] = arrays["damaging"]
+            self.bond_state[:] = arrays["bond_state"]
         self.material_state[:] = arrays["material_state"]
         self.time, self.step_count = float(attrs["time"]), int(attrs["step"])
         for key in ("hourglass", "viscous", "boundary_work"):
@@ -232,7 +286,21 @@ class Simulation:
     # ------------------------------------------------------------------ what output sees
 
     def stress_voigt(self) -> np.ndarray:
-        return np.stack([self.sigma[:, a, b] for a, b in VOIGT], axis=1)
+        return np.stack([self.sigma[: self.scene.n, a, b] for a, b in VOIGT], axis=1)
+
+    def broken_bonds(self) -> np.ndarray:
+        """Broken bonds per particle."""
+        s = self.scene
+        if not s.n_bonds:
+            return np.zeros(s.n, np.int32)
+        return np.add.reduceat((self.damage >= 1.0).astype(np.int32), s.offsets[:-1]) * (np.diff(s.offsets) > 0)
+
+    def broken_pairs(self) -> np.ndarray:
+        """(m, 2) particle pairs i < j of the broken bonds between real particles."""
+        s = self.scene
+        rows = np.repeat(np.arange(s.n), np.diff(s.offsets))
+        pick = (self.damage >= 1.0) & (s.neighbours > rows) & (s.neighbours < s.n)
+        return np.stack([rows[pick], s.neighbours[pick]], axis=1)
 
     def mean_damage(self) -> np.ndarray:
         s = self.scene
@@ -328,7 +396,9 @@ def run(deck: Deck, output: str | Path | None = None, progress: bool = True, str
             return
         x = sim.x[: s.n]
         writer.write_snapshot(sim.step_count, sim.time, x, sim.v[: s.n], sim.stress_voigt(), sim.mean_damage(),
-                              s.body[: s.n], extra={"displacement": x - s.X[: s.n]})
+                              s.body[: s.n], extra={"displacement": x - s.X[: s.n], "broken_bonds": sim.broken_bonds()})
+        if sim.damage_laws:
+            writer.write_broken_bonds(sim.broken_pairs(), sim.time)
         writer.write_checkpoint(*sim.checkpoint())
         writer.write_gauges({k: {q: np.asarray(v) for q, v in h.items()} for k, h in gauge_hist.items()})
         writer.write_energy({k: np.asarray(v) for k, v in energy_hist.items()})

@@ -19,9 +19,12 @@ SINGULAR_DET = 1e-6
 
 
 @jit(parallel=True)
-def correction(X, volume, offsets, neighbours, damage, h, dim, n, Linv, supported):
-    """Linv_i = (sum_j V_j grad W_ij (x) X_ji)^-1 over intact bonds, for real particles."""
+def correction(X, volume, offsets, neighbours, damage, h, dim, n, Linv, supported, rows):
+    """Linv_i = (sum_j V_j grad W_ij (x) X_ji)^-1 over intact bonds, for the real
+    particles flagged in `rows` (those whose bond set changed)."""
     for i in prange(n):
+        if not rows[i]:
+            continue
         L = np.zeros((3, 3))
         for k in range(offsets[i], offsets[i + 1]):
             if damage[k] >= 1.0:

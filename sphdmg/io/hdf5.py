@@ -115,6 +115,15 @@ class OutputWriter:
             group.attrs[key] = value
         self._file.flush()
 
+    def write_broken_bonds(self, pairs: np.ndarray, time: float) -> None:
+        """(Re)write /broken_bonds: the particle pairs (i, j) of the bonds broken at `time`
+        (the last snapshot), so a crack can be drawn."""
+        if "broken_bonds" in self._file:
+            del self._file["broken_bonds"]
+        dset = self._file.create_dataset("broken_bonds", data=np.asarray(pairs, np.int64).reshape(-1, 2))
+        dset.attrs["time"] = float(time)
+        self._file.flush()
+
     def write_summary(self, attrs: dict) -> None:
         """Set attributes on /summary (added to or overwriting earlier ones)."""
         group = self._file.require_group("summary")

@@ -51,6 +51,7 @@ class Scene:
     hourglass_modulus: np.ndarray  # (n_total,)
     offsets: np.ndarray  # (n + 1,) CSR over real particles
     neighbours: np.ndarray  # (n_bonds,) int64, may point at ghosts
+    reverse: np.ndarray  # (n_bonds,) index of bond ji for bond ij, -1 when j is a ghost
     ghost_source: np.ndarray  # (n_ghost,) real particle each ghost mirrors
     ghost_R: np.ndarray  # (n_ghost, 3, 3)
     ghost_t: np.ndarray  # (n_ghost, 3)
@@ -170,6 +171,7 @@ def build_scene(deck: m.Deck) -> Scene:
         axes = np.concatenate([axes, np.einsum("gab,gcb->gca", ghost_R, axes[ghost_source])])
 
     offsets, neighbours = _bonds(X, h, body_id, n)
+    reverse = _reverse(offsets, neighbours, n)
 
     stiffness = np.array([d[0] for d in mat_data])
     materials = [deck.materials[k] for k in material_names]
@@ -185,7 +187,7 @@ def build_scene(deck: m.Deck) -> Scene:
     gauges = _gauges(deck, X[:n], body_id[:n], names)
     return Scene(dim=dim, n=n, body_names=names, X=np.ascontiguousarray(X), volume=volume, h=h, body=body_id,
                  mass=mass, velocity=velocity, material=material, stiffness=stiffness, model=model, params=params, axes=np.ascontiguousarray(axes),
-                 wave_speed=wave, density=density[material], hourglass_modulus=hg_modulus, offsets=offsets, neighbours=neighbours,
+                 wave_speed=wave, density=density[material], hourglass_modulus=hg_modulus, offsets=offsets, neighbours=neighbours, reverse=reverse,
                  ghost_source=ghost_source, ghost_R=ghost_R, ghost_t=ghost_t,
                  constraint_index=ci, constraint_mask=cm, constraint_value=cv, gauges=gauges, **contact)
 
@@ -256,6 +258,16 @@ def _bonds(X, h, body_id, n):
     offsets = np.zeros(n + 1, np.int64)
     np.add.at(offsets, rows + 1, 1)
     return np.cumsum(offsets), cols.astype(np.int64)
+
+
+def _reverse(offsets, neighbours, n):
+    rows = np.repeat(np.arange(n), np.diff(offsets))
+    key = rows * (neighbours.max(initial=0) + 1 + n) + neighbours  # bonds are sorted by (row, column)
+    reverse = np.full(len(neighbours), -1, np.int64)
+    real = neighbours < n
+    flipped = neighbours[real] * (neighbours.max(initial=0) + 1 + n) + rows[real]
+    reverse[real] = np.searchsorted(key, flipped)
+    return reverse
 
 
 def _region_members(region: m.Region, X, dim):

@@ -1,0 +1,170 @@
+"""The damage stage (DESIGN §4): bond quantities, initiation, growth, visibility.
+
+Runs once per step between the stress update and the forces, for each body that
+has damage laws, with that body's kernels (numba specialises these drivers per
+set of kernels, and caches them). Each particle loop writes only the bonds of
+its own row; a bond and its reverse are made equal afterwards (the larger
+damage wins), so the bond forces stay pairwise antisymmetric.
+"""
+
+import numpy as np
+from numba import prange
+
+from .._jit import jit
+from ..hookspecs import Q
+from .kernel import dw_dr
+
+Q_SIZE = int(Q.SIZE)
+
+# order of the `needs` flags the drivers take (DESIGN §4 bond quantities)
+NEEDS = ("traction", "von_mises", "max_principal", "material_stress", "material_direction",
+         "volume_increment", "area", "stretch")
+
+
+@jit(parallel=True)
+def particle_measures(sigma, n_total, von_mises, max_principal):
+    """Von Mises stress and largest principal stress of every particle (ghosts too)."""
+    for i in prange(n_total):
+        s = sigma[i]
+        p = (s[0, 0] + s[1, 1] + s[2, 2]) / 3.0
+        d00, d11, d22 = s[0, 0] - p, s[1, 1] - p, s[2, 2] - p
+        j2 = 0.5 * (d00 * d00 + d11 * d11 + d22 * d22) + s[0, 1] ** 2 + s[0, 2] ** 2 + s[1, 2] ** 2
+        von_mises[i] = np.sqrt(3.0 * j2)
+        # largest eigenvalue of a symmetric 3x3 (trigonometric form of Cardano's)
+        if j2 <= 1e-30 * (p * p + 1e-300):
+            max_principal[i] = p
+            continue
+        j3 = (d00 * (d11 * d22 - s[1, 2] ** 2) - s[0, 1] * (s[0, 1] * d22 - s[1, 2] * s[0, 2])
+              + s[0, 2] * (s[0, 1] * s[1, 2] - d11 * s[0, 2]))
+        arg = 0.5 * j3 * (3.0 / j2) ** 1.5
+        arg = min(1.0, max(-1.0, arg))
+        theta = np.arccos(arg) / 3.0
+        max_principal[i] = p + 2.0 * np.sqrt(j2 / 3.0) * np.cos(theta)
+
+
+@jit
+def _rotate_voigt(R, s, out, at):
+    """out[at:at+6] = R s R^T in Voigt order 11 22 33 23 13 12."""
+    t = np.zeros((3, 3))
+    for a in range(3):
+        for b in range(3):
+            acc = 0.0
+            for c in range(3):
+                for d in range(3):
+                    acc += R[a, c] * s[c, d] * R[b, d]
+            t[a, b] = acc
+    out[at], out[at + 1], out[at + 2] = t[0, 0], t[1, 1], t[2, 2]
+    out[at + 3], out[at + 4], out[at + 5] = t[1, 2], t[0, 2], t[0, 1]
+
+
+@jit(parallel=True)
+def damage_bonds(first, last, criterion, p_init, growth, p_grow, needs,
+                 x, X, volume, offsets, neighbours, h, dim, Linv, sigma, axes, von_mises, max_principal, dJ, dt,
+                 damage, damaging, state, failed):
+    """Initiation and growth for the bonds of particles first..last-1; marks in
+    `failed` the bonds that reach damage 1 in this step."""
+    for i in prange(first, last):
+        q = np.zeros(Q_SIZE)
+        q[Q.DT] = dt
+        R = axes[i]
+        for k in range(offsets[i], offsets[i + 1]):
+            if damage[k] >= 1.0:
+                continue
+            j = neighbours[k]
+            d0, d1, d2 = X[j, 0] - X[i, 0], X[j, 1] - X[i, 1], X[j, 2] - X[i, 2]
+            r0 = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+            if needs[0] or needs[7]:
+                x0, x1, x2 = x[j, 0] - x[i, 0], x[j, 1] - x[i, 1], x[j, 2] - x[i, 2]
+                r = np.sqrt(x0 * x0 + x1 * x1 + x2 * x2)
+                if needs[0]:
+                    n0, n1, n2 = x0 / r, x1 / r, x2 / r
+                    t = 0.0
+                    for p in (i, j):
+                        s = sigma[p]
+                        t += (n0 * (s[0, 0] * n0 + s[0, 1] * n1 + s[0, 2] * n2)
+                              + n1 * (s[1, 0] * n0 + s[1, 1] * n1 + s[1, 2] * n2)
+                              + n2 * (s[2, 0] * n0 + s[2, 1] * n1 + s[2, 2] * n2))
+                    q[Q.TRACTION] = 0.5 * t
+                if needs[7]:
+                    q[Q.STRETCH] = r / r0 - 1.0
+            if needs[1]:
+                q[Q.VON_MISES] = 0.5 * (von_mises[i] + von_mises[j])
+            if needs[2]:
+                q[Q.MAX_PRINCIPAL] = 0.5 * (max_principal[i] + max_principal[j])
+            if needs[3]:
+                _rotate_voigt(R, sigma[i], q, Q.STRESS_I)
+                _rotate_voigt(R, sigma[j], q, Q.STRESS_J)
+            if needs[4]:
+                for a in range(3):
+                    q[Q.DIRECTION + a] = (R[a, 0] * d0 + R[a, 1] * d1 + R[a, 2] * d2) / r0
+            if needs[5]:
+                q[Q.VOLUME_INCREMENT] = 0.5 * (volume[i] * dJ[i] + volume[j] * dJ[j])
+            if needs[6]:
+                s = -volume[i] * volume[j] * dw_dr(r0, h[i], dim) / r0
+                g0, g1, g2 = s * d0, s * d1, s * d2
+                a0 = Linv[i, 0, 0] * g0 + Linv[i, 0, 1] * g1 + Linv[i, 0, 2] * g2
+                a1 = Linv[i, 1, 0] * g0 + Linv[i, 1, 1] * g1 + Linv[i, 1, 2] * g2
+                a2 = Linv[i, 2, 0] * g0 + Linv[i, 2, 1] * g1 + Linv[i, 2, 2] * g2
+                q[Q.AREA] = np.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
+            if not damaging[k]:
+                if criterion(q, p_init) >= 1.0:
+                    damaging[k] = True
+            if damaging[k]:
+                w = growth(q, p_grow, state[k], damage[k])
+                if w > damage[k]:
+                    damage[k] = min(w, 1.0)
+                    if damage[k] >= 1.0:
+                        failed[k] = True
+
+
+@jit(parallel=True)
+def visibility_bonds(first, last, rule, params, X, offsets, neighbours, damage, failed):
+    """Lets the rule break more bonds of each particle that has a newly failed bond."""
+    for i in prange(first, last):
+        start, stop = offsets[i], offsets[i + 1]
+        fresh = False
+        for k in range(start, stop):
+            fresh = fresh or failed[k]
+        if not fresh:
+            continue
+        nb = stop - start
+        directions = np.empty((nb, 3))
+        lengths = np.empty(nb)
+        broken = np.empty(nb, np.bool_)
+        out = np.zeros(nb, np.bool_)
+        for a in range(nb):
+            j = neighbours[start + a]
+            d0, d1, d2 = X[j, 0] - X[i, 0], X[j, 1] - X[i, 1], X[j, 2] - X[i, 2]
+            r0 = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+            directions[a, 0], directions[a, 1], directions[a, 2] = d0 / r0, d1 / r0, d2 / r0
+            lengths[a] = r0
+            broken[a] = damage[start + a] >= 1.0
+        rule(directions, lengths, broken, params, out)
+        for a in range(nb):
+            if out[a] and damage[start + a] < 1.0:
+                damage[start + a] = 1.0
+                failed[start + a] = True
+
+
+@jit(parallel=True)
+def symmetrise(n, offsets, reverse, damage, failed):
+    """Bond ij and ji end with the larger damage of the two (and both count as failed)."""
+    for i in prange(n):
+        for k in range(offsets[i], offsets[i + 1]):
+            r = reverse[k]
+            if r < 0:
+                continue
+            if damage[r] > damage[k]:
+                damage[k] = damage[r]
+            if failed[r]:
+                failed[k] = True
+
+
+@jit(parallel=True)
+def rows_with(n, offsets, flags, out):
+    """out[i] = any flag in row i."""
+    for i in prange(n):
+        hit = False
+        for k in range(offsets[i], offsets[i + 1]):
+            hit = hit or flags[k]
+        out[i] = hit

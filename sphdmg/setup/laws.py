@@ -1,0 +1,52 @@
+"""A deck's damage blocks -> the kernels the damage stage runs, per body.
+
+Plugins are asked for their kernels here, once, at setup; the step only calls
+what this returns.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from ..core.damage import NEEDS
+from ..registry import get_registry
+
+
+@dataclass
+class BodyDamage:
+    first: int  # particle range of the body
+    last: int
+    criterion: Callable
+    criterion_params: np.ndarray
+    growth: Callable
+    growth_params: np.ndarray
+    rule: Callable | None
+    rule_params: np.ndarray
+    needs: np.ndarray  # bool per entry of core.damage.NEEDS
+    state_size: int
+
+
+def compile_damage(deck, scene) -> list[BodyDamage]:
+    registry = get_registry()
+    out = []
+    for b, name in enumerate(scene.body_names):
+        damage = getattr(deck.bodies[name], "damage", None)
+        if damage is None:
+            continue
+        rows = np.nonzero(scene.body[: scene.n] == b)[0]
+        if len(rows) == 0:
+            continue
+        initiation = registry.laws("initiation")[damage.initiation.law].law
+        growth = registry.laws("growth")[damage.growth.law].law
+        criterion, p_init = initiation.compile(damage.initiation)
+        grow, p_grow = growth.compile(damage.growth)
+        rule, p_rule = None, np.zeros(1)
+        if damage.visibility is not None and damage.visibility.rule != "none":
+            rule, p_rule = registry.laws("visibility")[damage.visibility.rule].law.compile(damage.visibility)
+        needs = np.array([q in initiation.needs or q in growth.needs for q in NEEDS])
+        out.append(BodyDamage(int(rows[0]), int(rows[-1]) + 1, criterion, np.asarray(p_init, float), grow,
+                              np.asarray(p_grow, float), rule, np.asarray(p_rule, float), needs, growth.state_size))
+    return out
