@@ -44,6 +44,10 @@ def _parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser("schema", help="write the deck JSON Schema")
     s.add_argument("-o", "--output-dir", default="schemas", help="directory for deck.schema.json (default: schemas)")
+    s.add_argument("--with-plugins", action="store_true",
+                   help="include the laws of every installed plugin (default: the built-in laws, as checked in)")
+
+    sub.add_parser("plugins", help="list the damage laws of the installed plugins, and plugins that failed to load")
 
     pl = sub.add_parser("plot", help="PNG of the gauge histories of an output file")
     pl.add_argument("h5")
@@ -101,8 +105,28 @@ def _cmd_run(args) -> int:
 def _cmd_schema(args) -> int:
     from .deck.schema import write_schema
 
-    path = write_schema(Path(args.output_dir))
+    path = write_schema(Path(args.output_dir), with_plugins=args.with_plugins)
     print(f"wrote {path}")
+    return EXIT_OK
+
+
+def _cmd_plugins(args) -> int:
+    from .registry import RegistryError, get_registry, law_rows
+
+    registry = get_registry()
+    try:
+        rows = law_rows(registry)  # before `broken`: a hook can fail as it registers
+    except RegistryError as exc:
+        return _fail(f"error: plugins: {exc}", EXIT_INVALID)
+    head = ("LAW", "HOOK", "PLUGIN", "DISTRIBUTION", "VERSION")
+    widths = [max(len(r[c]) for r in [head, *rows]) for c in range(len(head))]
+    for *cells, params in [(*head, ["PARAMETERS"]), *rows]:
+        for k, param in enumerate(params or ["-"]):  # one line per parameter, the other columns on the first
+            print("  ".join(c.ljust(w) if k == 0 else " " * w for c, w in zip(cells, widths)) + "  " + param)
+    if registry.broken:
+        print("\nplugins that failed to load (decks that use their laws are invalid):")
+        for name, error in registry.broken.items():
+            print(f"  {name}: {error}")
     return EXIT_OK
 
 
@@ -120,7 +144,8 @@ def _cmd_plot(args) -> int:
     return EXIT_OK
 
 
-_COMMANDS = {"run": _cmd_run, "validate": _cmd_validate, "schema": _cmd_schema, "plot": _cmd_plot}
+_COMMANDS = {"run": _cmd_run, "validate": _cmd_validate, "schema": _cmd_schema, "plot": _cmd_plot,
+             "plugins": _cmd_plugins}
 
 
 def main(argv: list[str] | None = None) -> int:

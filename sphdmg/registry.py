@@ -14,10 +14,12 @@ run. Two plugins registering one law name is an error naming both.
 from __future__ import annotations
 
 import functools
+import re
 from dataclasses import dataclass, field
 from importlib.metadata import entry_points
 
 import pluggy
+from pydantic import BaseModel, WithJsonSchema
 
 from . import hookspecs
 from .hookspecs import PROJECT, Law
@@ -45,9 +47,12 @@ class Registry:
     broken: dict[str, str] = field(default_factory=dict)  # plugin name -> what went wrong
     _sources: dict[str, tuple[str, str]] = field(default_factory=dict)  # plugin name -> (distribution, version)
 
-    def load_entry_points(self) -> "Registry":
+    def load_entry_points(self, distribution: str | None = None) -> "Registry":
+        """Load every plugin of the entry-point group (or only those of one distribution)."""
         for ep in entry_points(group=PROJECT):
             dist = (ep.dist.name, ep.dist.version) if ep.dist else ("?", "?")
+            if distribution is not None and dist[0] != distribution:
+                continue
             try:
                 self.add(ep.load(), ep.name, dist)
             except Exception as exc:  # a broken third-party plugin must not stop the others
@@ -99,6 +104,55 @@ def _manager() -> pluggy.PluginManager:
 
 
 @functools.lru_cache(maxsize=1)
+def builtin_registry() -> Registry:
+    """The laws shipped with sphdmg only: what the checked-in schema describes."""
+    return Registry().load_entry_points(distribution=PROJECT)
+
+
+@functools.lru_cache(maxsize=1)
 def get_registry() -> Registry:
     """The registry of this process: every installed plugin, loaded once."""
     return Registry().load_entry_points()
+
+
+# ---------------------------------------------------------------- what `sphdmg plugins` shows
+
+_QUANTITY_UNIT = re.compile(r"a number in (\S+) or a string with a unit")  # `deck.models.quantity`'s description
+
+
+def parameter_lines(config: type[BaseModel]) -> list[str]:
+    """The parameters of a law's config, one 'name [unit] = default: description'
+    each. The unit comes from the field's own JSON schema (a `quantity` names its SI
+    unit there, or a ``"unit"`` key a plugin adds); a plain number is '[-]', a choice
+    lists its values."""
+    tag = {"law", "rule"}
+    properties = config.model_json_schema(by_alias=True).get("properties", {})
+    lines = []
+    for name, field in config.model_fields.items():
+        key = field.alias or name
+        if key in tag:
+            continue
+        prop = properties.get(key, {})
+        own = next((m.json_schema for m in field.metadata if isinstance(m, WithJsonSchema) and m.json_schema), {})
+        found = _QUANTITY_UNIT.search(own.get("description", ""))
+        if "unit" in prop:
+            unit = f" [{prop['unit'] or '-'}]"
+        elif found:
+            unit = f" [{'-' if found.group(1) == 'SI' else found.group(1)}]"
+        elif "enum" in prop:
+            unit = " {" + "|".join(map(str, prop["enum"])) + "}"
+        elif prop.get("type") in ("number", "integer"):
+            unit = " [-]"
+        else:
+            unit = ""
+        default = "" if field.is_required() else f" = {field.default}"
+        description = prop.get("description") or own.get("description", "")
+        lines.append(f"{key}{unit}{default}" + (f": {description}" if description else ""))
+    return lines
+
+
+def law_rows(registry: Registry) -> list[tuple[str, str, str, str, str, list[str]]]:
+    """(law, hook point, plugin, distribution, version, parameter lines) for every
+    registered law, by hook point then name. Raises `RegistryError` as `laws` does."""
+    return [(name, kind, e.plugin, e.distribution, e.version or "-", parameter_lines(e.law.config))
+            for kind in HOOKS for name, e in sorted(registry.laws(kind).items())]

@@ -106,6 +106,7 @@ class Simulation:
             self.max_principal = np.zeros(nt)
             self._J_before = np.ones(nt)
         self.stage_calls = {"damage": 0}
+        self.first_failure: float | None = None  # time the first bond reached damage 1
         self.update_correction()
         self.apply_constraints()
         self.compute_forces()
@@ -167,6 +168,8 @@ class Simulation:
                          self.bond_state, self.failed)
         if not self.failed.any():
             return
+        if self.first_failure is None:
+            self.first_failure = self.time + dt  # the stage runs for the end of the step being taken
         for law in self.damage_laws:
             if law.rule is not None:
                 visibility_bonds(law.first, law.last, law.rule, law.rule_params, s.X, s.offsets, s.neighbours,
@@ -450,6 +453,9 @@ def run(deck: Deck, output: str | Path | None = None, progress: bool = True, str
             "boundary_work": e.boundary_work,
             "energy_drift": (e.total - e.boundary_work - e0) / scale,
         }
+        if sim.damage_laws:
+            summary["broken_bonds"] = int(len(sim.broken_pairs()))
+            summary["first_bond_failure"] = sim.first_failure if sim.first_failure is not None else -1.0
         if writer is not None:
             writer.write_summary(summary)
             writer.close()

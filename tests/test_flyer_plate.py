@@ -12,6 +12,7 @@ from sphdmg.analysis.reference import reference_history
 from sphdmg.simulation import run
 
 DECK = example("flyer_plate_1d.json")
+del DECK["bodies"]["target"]["damage"]  # the undamaged shock physics (the damage tests add it)
 REFERENCE = reference_history("no_spall")
 
 

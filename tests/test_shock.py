@@ -13,6 +13,7 @@ from sphdmg.analysis.hugoniot import from_deck, impedance_match
 from sphdmg.simulation import run
 
 ONE_D = example("flyer_plate_1d.json")
+del ONE_D["bodies"]["target"]["damage"]  # the undamaged shock physics
 AL = ONE_D["materials"]["al6061"]
 
 
@@ -95,6 +96,7 @@ def test_symmetric_impacts_stay_on_the_hugoniot_3d(velocity):
 def test_3d_column_reproduces_the_1d_gauge(spacing):
     one = copy.deepcopy(ONE_D)
     three = copy.deepcopy(example("flyer_plate_3d.json"))
+    del three["bodies"]["target"]["damage"]
     w = 4 * spacing
     for deck in (one, three):
         for b in deck["bodies"].values():

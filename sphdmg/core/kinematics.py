@@ -14,8 +14,11 @@ from .kernel import dw_dr
 from .linalg import det3, inv3, matmul3, matmul3_bt
 
 # A particle whose correction matrix is this close to singular has lost the
-# support that defines F (too few intact bonds, or all on one line/plane).
+# support that defines F (too few intact bonds, or all on one line/plane) ...
 SINGULAR_DET = 1e-6
+# ... and so has one left with less than this fraction of its reference bonds:
+# its F would rest on a few neighbours across a crack and can invert.
+MIN_INTACT_FRACTION = 0.25
 
 
 @jit(parallel=True)
@@ -26,9 +29,11 @@ def correction(X, volume, offsets, neighbours, damage, h, dim, n, Linv, supporte
         if not rows[i]:
             continue
         L = np.zeros((3, 3))
+        intact = 0
         for k in range(offsets[i], offsets[i + 1]):
             if damage[k] >= 1.0:
                 continue
+            intact += 1
             j = neighbours[k]
             d0, d1, d2 = X[j, 0] - X[i, 0], X[j, 1] - X[i, 1], X[j, 2] - X[i, 2]
             r = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
@@ -41,7 +46,8 @@ def correction(X, volume, offsets, neighbours, damage, h, dim, n, Linv, supporte
         for a in range(dim, 3):
             L[a, a] = 1.0
         det = inv3(L, Linv[i])
-        supported[i] = det > SINGULAR_DET
+        enough = intact >= max(dim + 1, MIN_INTACT_FRACTION * (offsets[i + 1] - offsets[i]))
+        supported[i] = det > SINGULAR_DET and enough
         if not supported[i]:
             Linv[i, :, :] = 0.0
 
@@ -84,8 +90,9 @@ def deformation_and_stress(x, v, X, volume, offsets, neighbours, damage, h, dim,
         for a in range(dim, 3):
             Fi[a, a] = 1.0
         J[i] = det3(Fi)
-        if not supported[i]:
-            # no support, no stress: the particle still moves and still touches
+        if not supported[i] or J[i] <= 0.0:
+            # no support (or a mapping turned inside out across a crack), no stress:
+            # the particle still moves and still touches
             M[i, :, :] = 0.0
             sigma[i, :, :] = 0.0
             stored_energy[i] = 0.0

@@ -1,0 +1,1 @@
+"""An example sphdmg plugin: the `max_strain` damage initiation criterion."""
