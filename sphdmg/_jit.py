@@ -15,8 +15,12 @@ os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 import numba  # noqa: E402
 
 
-def jit(fn=None, *, parallel: bool = False):
+def jit(fn=None, *, parallel: bool = False, cache: bool = True):
+    """``cache=False`` for drivers that take a plugin's kernel as an argument: numba
+    0.68 keys such specialisations by the kernel's address, so the disk cache never
+    hits and its pickling can fail ("underlying object has vanished")."""
+
     def wrap(f):
-        return numba.njit(cache=True, fastmath=False, parallel=parallel, error_model="numpy")(f)
+        return numba.njit(cache=cache, fastmath=False, parallel=parallel, error_model="numpy")(f)
 
     return wrap(fn) if fn is not None else wrap

@@ -149,7 +149,8 @@ class Simulation:
                     *self._viscosity, self.force, self.hourglass_force, self.viscous_force, self.viscous_heat)
         if self._has_contact:
             contact_forces(self.x, s.body, s.contact_candidates, s.n, s.dim, s.contact_allowed, s.contact_distance,
-                           s.contact_stiffness, self._contact_cell, self.force, self.contact_energy)
+                           s.contact_stiffness, self._contact_cell, s.offsets, s.neighbours, self.damage, self.force,
+                           self.contact_energy)
 
     def damage_stage(self, dt: float):
         """DESIGN §4, between the stress update and the forces. Bonds that fail now

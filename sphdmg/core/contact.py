@@ -3,7 +3,9 @@
 Particles of two bodies that may touch repel each other when their distance
 falls below the contact distance r_c of the pair: f = K (r_c - r) along the
 line between them, frictionless, with the potential 1/2 K (r_c - r)^2 so that
-contact energy is accounted for. Candidates are binned in a uniform grid of
+contact energy is accounted for. Within a body that can break, two particles
+touch the same way once they share no intact bond: fragments, and particles
+left without support, still collide. Candidates are binned in a uniform grid of
 cell size >= r_c rebuilt every step (bodies move, bonds do not reach across).
 """
 
@@ -56,8 +58,22 @@ def build_grid(x, candidates, cell, dim):
     return lo, cell, dims, start, order
 
 
+@jit
+def _bonded(i, j, offsets, neighbours, damage):
+    """Whether i holds an intact bond to j (rows are sorted by neighbour)."""
+    lo, hi = offsets[i], offsets[i + 1]
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if neighbours[mid] < j:
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo < offsets[i + 1] and neighbours[lo] == j and damage[lo] < 1.0
+
+
 @jit(parallel=True)
-def contact_forces(x, body, candidates, n_real, dim, allowed, distance, stiffness, cell, force, energy):
+def contact_forces(x, body, candidates, n_real, dim, allowed, distance, stiffness, cell, offsets, neighbours, damage,
+                   force, energy):
     """Adds contact forces to `force` of real candidates; energy[i] gets half of each pair's potential."""
     lo, cell, dims, start, order = build_grid(x, candidates, cell, dim)
     nc = len(candidates)
@@ -99,7 +115,9 @@ def contact_forces(x, body, candidates, n_real, dim, allowed, distance, stiffnes
                         d0, d1, d2 = x[j, 0] - x[i, 0], x[j, 1] - x[i, 1], x[j, 2] - x[i, 2]
                         r2_ = d0 * d0 + d1 * d1 + d2 * d2
                         rc = distance[bi, bj]
-                        if r2_ >= rc * rc:
+                        if r2_ >= rc * rc or j == i:
+                            continue
+                        if bi == bj and _bonded(i, j, offsets, neighbours, damage):
                             continue
                         r = np.sqrt(r2_)
                         overlap = rc - r

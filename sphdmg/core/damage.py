@@ -57,7 +57,7 @@ def _rotate_voigt(R, s, out, at):
     out[at + 3], out[at + 4], out[at + 5] = t[1, 2], t[0, 2], t[0, 1]
 
 
-@jit(parallel=True)
+@jit(parallel=True, cache=False)
 def damage_bonds(first, last, criterion, p_init, growth, p_grow, needs,
                  x, X, volume, offsets, neighbours, h, dim, Linv, sigma, axes, von_mises, max_principal, dJ, dt,
                  damage, damaging, state, failed):
@@ -117,7 +117,7 @@ def damage_bonds(first, last, criterion, p_init, growth, p_grow, needs,
                         failed[k] = True
 
 
-@jit(parallel=True)
+@jit(parallel=True, cache=False)
 def visibility_bonds(first, last, rule, params, X, offsets, neighbours, damage, failed):
     """Lets the rule break more bonds of each particle that has a newly failed bond."""
     for i in prange(first, last):

@@ -18,7 +18,7 @@ from .linalg import det3, inv3, matmul3, matmul3_bt
 SINGULAR_DET = 1e-6
 # ... and so has one left with less than this fraction of its reference bonds:
 # its F would rest on a few neighbours across a crack and can invert.
-MIN_INTACT_FRACTION = 0.25
+MIN_INTACT_FRACTION = 0.1
 
 
 @jit(parallel=True)
@@ -46,7 +46,7 @@ def correction(X, volume, offsets, neighbours, damage, h, dim, n, Linv, supporte
         for a in range(dim, 3):
             L[a, a] = 1.0
         det = inv3(L, Linv[i])
-        enough = intact >= max(dim + 1, MIN_INTACT_FRACTION * (offsets[i + 1] - offsets[i]))
+        enough = intact >= max(dim, MIN_INTACT_FRACTION * (offsets[i + 1] - offsets[i]))
         supported[i] = det > SINGULAR_DET and enough
         if not supported[i]:
             Linv[i, :, :] = 0.0

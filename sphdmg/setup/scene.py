@@ -318,16 +318,18 @@ def _contact(deck: m.Deck, names, body_id, volume, mass, mat_data, material_name
         C = mat_data[material_names.index(deck.bodies[name].material)][0]
         modulus[b] = np.max(np.diag(C)[:3])
     dt = np.inf
-    for c in deck.contact:
-        ids = [names.index(x) for x in c.bodies]
+    pairs = [([names.index(x) for x in c.bodies], c.distance_factor, c.stiffness_factor, False) for c in deck.contact]
+    # a body that can break touches its own fragments
+    pairs += [([b], 1.0, 1.0, True) for b, name in enumerate(names) if getattr(deck.bodies[name], "damage", None)]
+    for ids, distance_factor, stiffness_factor, itself in pairs:
         for a in ids:
             for b in ids:
-                if a == b:
+                if a == b and not itself:
                     continue
-                rc = c.distance_factor * 0.5 * (spacing[a] + spacing[b])
+                rc = distance_factor * 0.5 * (spacing[a] + spacing[b])
                 # the stiffness of one spacing of the softer body, over the contact face of the smaller particle
                 face = min(cell_volume[a], cell_volume[b]) ** ((dim - 1) / dim)
-                k = c.stiffness_factor * min(modulus[a], modulus[b]) * face / rc
+                k = stiffness_factor * min(modulus[a], modulus[b]) * face / rc
                 allowed[a, b] = True
                 distance[a, b] = rc
                 stiffness[a, b] = k

@@ -1,0 +1,75 @@
+"""The paper's flyer plate with Cochran-Banner spall (examples/flyer_plate_1d.json):
+the reload exists only with damage, the visibility modes behave as the paper's
+Figs. 4 and 6 report, and the result does not hang on the time step."""
+
+import copy
+
+import numpy as np
+import pytest
+
+from conftest import deck_from, example
+from sphdmg.simulation import run
+
+DECK = example("flyer_plate_1d.json")
+
+
+def _run(mode="as deck", **changes):
+    d = copy.deepcopy(DECK)
+    if mode is None:
+        d["bodies"]["target"]["damage"].pop("visibility")
+    elif mode != "as deck":
+        d["bodies"]["target"]["damage"]["visibility"]["mode"] = mode
+    return run(deck_from(d, **changes), write=False, progress=False)
+
+
+@pytest.fixture(scope="module")
+def modes():
+    return {m: _run(m) for m in (None, 1, 2, 3)}
+
+
+def _gauge(r, t):
+    g = r.gauges["pmma"]
+    return np.interp(t, g["time"], g["stress_xx"])
+
+
+def _l1(a, b, t):
+    return np.trapezoid(np.abs(a - b), t) / (0.768e9 * (t[-1] - t[0]))
+
+
+def test_reload_only_with_damage(modes):
+    t = np.linspace(4.0e-6, 4.8e-6, 81)  # after the release, before anything else arrives
+    intact = copy.deepcopy(DECK)
+    del intact["bodies"]["target"]["damage"]
+    without = _gauge(run(deck_from(intact), write=False, progress=False), t)
+    with_spall = _gauge(modes[3], t)
+    assert np.mean(without) > -0.1e9  # released to about -0.05 GPa (the reference)
+    assert np.mean(with_spall) < -0.3e9  # the spall plane sends the reload
+    assert modes[3].summary["broken_bonds"] > 0
+
+
+def test_visibility_modes_as_in_the_paper(modes):
+    """Modes 2 and 3 agree; single-bond failure (none) and mode 1 differ from them.
+    With h = 1.3 spacings the second-neighbour bond has the smaller area |A_ij| and
+    fails first, so mode 1 (first fails -> second fails) adds nothing to none."""
+    t = np.linspace(0, 8e-6, 1601)
+    g = {m: _gauge(r, t) for m, r in modes.items()}
+    assert _l1(g[2], g[3], t) < 0.05
+    assert _l1(g[1], g[3], t) > 0.05
+    assert _l1(g[None], g[3], t) > 0.05
+
+
+def test_failure_does_not_hang_on_the_time_step(modes):
+    half = _run(3, **{"time.cfl": 0.15})
+    base = modes[3].summary
+    assert half.summary["first_bond_failure"] / base["first_bond_failure"] - 1 == pytest.approx(0, abs=0.02)
+    assert half.summary["broken_bonds"] / base["broken_bonds"] - 1 == pytest.approx(0, abs=0.05)
+
+
+def test_bonds_break_in_the_target_only_around_the_spall_plane(modes):
+    sim = modes[3].state
+    pairs = sim.broken_pairs()
+    x = 0.5 * (sim.scene.X[pairs[:, 0], 0] + sim.scene.X[pairs[:, 1], 0])
+    target = sim.scene.body_names.index("target")
+    assert np.all(sim.scene.body[pairs[:, 0]] == target)
+    # the converged hydrocode's first failure (1.2 GPa cutoff) is at 4.75 mm
+    assert np.all(np.abs(x - 4.75e-3) <= 0.5e-3 + 1e-9), f"broken bonds between {x.min()} and {x.max()} m"
