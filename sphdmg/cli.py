@@ -37,6 +37,7 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--plot", action="store_true", help="also write a PNG of the gauge histories beside the output")
     r.add_argument("--threads", type=int, help="numba threads (default: all cores)")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
+    r.add_argument("--profile", action="store_true", help="time each stage of the step and print the shares")
 
     v = sub.add_parser("validate", help="check a deck and print what it builds")
     v.add_argument("deck")
@@ -76,7 +77,7 @@ def _cmd_validate(args) -> int:
 
 def _cmd_run(args) -> int:
     from .deck.load import load_deck
-    from .simulation import RestartError, RunError, format_summary, run
+    from .simulation import RestartError, RunError, format_profile, format_summary, run
 
     # a restart appends to the file it starts from, unless -o names another
     deck = load_deck(args.deck, args.set, output=args.output or args.restart)
@@ -87,12 +88,14 @@ def _cmd_run(args) -> int:
     if args.restart and not Path(args.restart).is_file():
         return _fail(f"error: --restart: no such file '{args.restart}'", EXIT_INVALID)
     try:
-        result = run(deck, progress=not args.quiet, restart=args.restart)
+        result = run(deck, progress=not args.quiet, restart=args.restart, profile=args.profile)
     except RestartError as exc:
         return _fail(f"error: {exc}", EXIT_INVALID)
     except RunError as exc:
         return _fail(f"run failed: {exc}; the state reached is in {deck.output.file}", EXIT_FAILED)
     print(format_summary(result.summary))
+    if args.profile:
+        print(format_profile(result.state.profile))
     print(f"output: {result.output} (+ {result.output.with_suffix('.xdmf').name})")
     if args.plot and result.gauges:
         from .io.plot import plot_gauges

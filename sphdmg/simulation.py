@@ -58,8 +58,10 @@ class Result:
 
 
 class Simulation:
-    def __init__(self, deck: Deck, scene: Scene | None = None):
+    def __init__(self, deck: Deck, scene: Scene | None = None, profile: bool = False):
         self.deck = deck
+        self.profile: dict[str, float] | None = {} if profile else None
+        self._last_tick = wallclock.perf_counter()
         self.scene = s = scene or build_scene(deck)
         nt, n = s.n_total, s.n
         self.x = s.X.copy()
@@ -108,8 +110,14 @@ class Simulation:
         self.stage_calls = {"damage": 0}
         self.first_failure: float | None = None  # time the first bond reached damage 1
         self.update_correction()
+        for law in self.damage_laws:  # compile the visibility driver now, not at the first crack
+            if law.rule is not None:
+                visibility_bonds(law.first, law.first, law.rule, law.rule_params, s.X, s.offsets, s.neighbours,
+                                 self.damage, np.zeros(s.n_bonds, np.bool_))
         self.apply_constraints()
         self.compute_forces()
+        if self.profile is not None:
+            self.profile.clear()  # setup and compilation are not the step's
         self._hourglass_power = self._power(self.hourglass_force)
         self.measure_energy()
 
@@ -129,28 +137,43 @@ class Simulation:
         """Forces at the current positions; rate-form materials advance their
         stress over `dt` with the current (mid-step) velocities."""
         s = self.scene
+        clock = self._clock
         if len(s.ghost_source):
             mirror_kinematics(self.x, self.v, s.n, s.ghost_source, s.ghost_R, s.ghost_t)
         if self.damage_laws:
             self._J_before[:] = self.J
+        clock("symmetry ghosts")
         deformation_and_stress(self.x, self.v, s.X, s.volume, s.offsets, s.neighbours, self.damage, s.h, s.dim, s.n,
                                dt, self.Linv, self.supported, s.material, s.model, s.stiffness, s.params, s.axes,
                                self.F, self.J, self.M, self.sigma, self.deviator, self.material_state,
                                self.stored_energy, self.sound_speed, self._need_rate)
+        clock("deformation and stress")
         if len(s.ghost_source):
             mirror_tensor(self.F, s.n, s.ghost_source, s.ghost_R)
             mirror_tensor(self.M, s.n, s.ghost_source, s.ghost_R)
             self.J[s.n:] = self.J[s.ghost_source]
             self.sound_speed[s.n:] = self.sound_speed[s.ghost_source]
+            clock("symmetry ghosts")
         if self.damage_laws:
             self.damage_stage(dt)
+            clock("damage")
         bond_forces(self.x, self.v, s.X, s.volume, s.density, self.J, self.sound_speed, s.offsets, s.neighbours,
                     self.damage, s.h, s.dim, s.n, self.M, self.F, s.hourglass_modulus, self.deck.hourglass.coefficient,
                     *self._viscosity, self.force, self.hourglass_force, self.viscous_force, self.viscous_heat)
+        clock("bond forces")
         if self._has_contact:
             contact_forces(self.x, s.body, s.contact_candidates, s.n, s.dim, s.contact_allowed, s.contact_distance,
                            s.contact_stiffness, self._contact_cell, s.offsets, s.neighbours, self.damage, self.force,
                            self.contact_energy)
+            clock("contact")
+
+    def _clock(self, stage: str):
+        """With profiling on, charge the time since the last call to `stage`."""
+        if self.profile is None:
+            return
+        now = wallclock.perf_counter()
+        self.profile[stage] = self.profile.get(stage, 0.0) + now - self._last_tick
+        self._last_tick = now
 
     def damage_stage(self, dt: float):
         """DESIGN §4, between the stress update and the forces. Bonds that fail now
@@ -213,10 +236,12 @@ class Simulation:
 
     def step(self, dt: float):
         s, n = self.scene, self.scene.n
+        self._clock("other")
         inv_m = (1.0 / s.mass)[:, None]
         self.v[:n] += 0.5 * dt * self.force * inv_m
         self.apply_constraints()
         self.x[:n] += dt * self.v[:n]
+        self._clock("integration and boundaries")
         self.compute_forces(dt)
         # viscous heat: internal energy of rate-form materials, a loss for elastic ones
         heat = dt * self.viscous_heat
@@ -229,6 +254,7 @@ class Simulation:
         self.energy.hourglass -= 0.5 * dt * (self._hourglass_power + power)
         self._hourglass_power = power
         self.time += dt
+        self._clock("integration and boundaries")
         self.step_count += 1
 
     def _power(self, f) -> float:
@@ -358,7 +384,7 @@ def _resume(sim: Simulation, source: Path, path: Path, gauge_hist: dict, energy_
 
 
 def run(deck: Deck, output: str | Path | None = None, progress: bool = True, stream=sys.stderr,
-        write: bool = True, restart: str | Path | None = None) -> Result:
+        write: bool = True, restart: str | Path | None = None, profile: bool = False) -> Result:
     """Run a deck to its end time; writes HDF5 + XDMF unless `write` is False.
 
     With `restart`, the run goes on from the checkpoint of that result file (the
@@ -367,7 +393,7 @@ def run(deck: Deck, output: str | Path | None = None, progress: bool = True, str
     from .io.progress import Progress
 
     started = wallclock.perf_counter()
-    sim = Simulation(deck)
+    sim = Simulation(deck, profile=profile)
     s = sim.scene
     end = deck.time.end
     every = deck.output.every or end / 20.0
@@ -425,9 +451,11 @@ def run(deck: Deck, output: str | Path | None = None, progress: bool = True, str
             if sim.step_count % 10 == 0 or sim.time >= end * (1 - 1e-12):
                 record_energy()
                 sim.check_finite()
+            sim._clock("other")
             if sim.time >= next_snapshot * (1 - 1e-9):
                 snapshot()
                 next_snapshot += every
+                sim._clock("output")
             bar.update(sim.time, sim.step_count)
     except KeyboardInterrupt:
         status = "interrupted"
@@ -454,6 +482,8 @@ def run(deck: Deck, output: str | Path | None = None, progress: bool = True, str
             "boundary_work": e.boundary_work,
             "energy_drift": (e.total - e.boundary_work - e0) / scale,
         }
+        if sim.profile is not None:
+            summary["profile"] = json.dumps(sim.profile)
         if sim.damage_laws:
             summary["broken_bonds"] = int(len(sim.broken_pairs()))
             summary["first_bond_failure"] = sim.first_failure if sim.first_failure is not None else -1.0
@@ -471,6 +501,13 @@ def format_summary(summary: dict) -> str:
             f"energy {summary['energy_initial']:.6g} -> {summary['energy_final']:.6g} J"
             + (f" (boundary work {summary['boundary_work']:.4g} J)" if summary["boundary_work"] else "")
             + f", drift {100 * summary['energy_drift']:+.3f} %")
+
+
+def format_profile(profile: dict[str, float]) -> str:
+    total = sum(profile.values()) or 1.0
+    rows = [f"  {stage:<28} {seconds:8.3f} s  {100 * seconds / total:5.1f} %"
+            for stage, seconds in sorted(profile.items(), key=lambda kv: -kv[1])]
+    return "\n".join(["stages of the step loop (compilation excluded):"] + rows)
 
 
 def summary_json(summary: dict) -> str:
