@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import textwrap
 from pathlib import Path
 
 import h5py
@@ -51,7 +52,7 @@ def plot_gauges(h5_path, png_path, quantity: str = "stress_xx",
             ax.plot(np.asarray(t) * 1e6, np.asarray(y) * factor, "--", label=label)
         ax.set_xlabel("time (µs)")
         ax.set_ylabel(f"{quantity} ({unit})")
-        ax.set_title(title)
+        ax.set_title(textwrap.fill(title, 70), fontsize=10)  # long deck titles wrap instead of running off the figure
         ax.grid(True, alpha=0.3)
         ax.legend()
         fig.tight_layout()
