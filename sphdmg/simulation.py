@@ -194,6 +194,8 @@ class Simulation:
             return
         if self.first_failure is None:
             self.first_failure = self.time + dt  # the stage runs for the end of the step being taken
+        # both ends of a bond must see it fail before the rules run, and see what they broke after
+        symmetrise(s.n, s.offsets, s.reverse, self.damage, self.failed)
         for law in self.damage_laws:
             if law.rule is not None:
                 visibility_bonds(law.first, law.last, law.rule, law.rule_params, s.X, s.offsets, s.neighbours,
