@@ -511,6 +511,3 @@ def format_profile(profile: dict[str, float]) -> str:
             for stage, seconds in sorted(profile.items(), key=lambda kv: -kv[1])]
     return "\n".join(["stages of the step loop (compilation excluded):"] + rows)
 
-
-def summary_json(summary: dict) -> str:
-    return json.dumps(summary, indent=2)
