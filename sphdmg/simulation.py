@@ -85,6 +85,7 @@ class Simulation:
         self._rate_form = s.model[s.material[:n]] == MODEL_PLASTIC_HYDRO
         self._need_rate = bool(self._rate_form.any())
         self.force = np.zeros((n, 3))
+        self._inverse_mass = (1.0 / s.mass)[:, None]
         self.hourglass_force = np.zeros((n, 3))
         self.viscous_force = np.zeros((n, 3))
         self.viscous_heat = np.zeros(n)
@@ -239,7 +240,7 @@ class Simulation:
     def step(self, dt: float):
         s, n = self.scene, self.scene.n
         self._clock("other")
-        inv_m = (1.0 / s.mass)[:, None]
+        inv_m = self._inverse_mass
         self.v[:n] += 0.5 * dt * self.force * inv_m
         self.apply_constraints()
         self.x[:n] += dt * self.v[:n]

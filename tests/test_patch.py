@@ -57,14 +57,13 @@ def test_linear_field_on_a_sphere_and_a_laminate():
         assert np.abs(sim.F[: sim.scene.n] - A).max() <= TOL
 
 
-@pytest.mark.parametrize("dim", [1, 2, 3])
+@pytest.mark.parametrize("dim", [2, 3])  # 1D has no rotation
 def test_rigid_motion_is_stress_free(dim):
     """A rotation (SVK is frame-indifferent) leaves no stress and no force."""
     sim = Simulation(_block(dim))
     t = 0.4
     R = np.eye(3)
-    if dim >= 2:
-        R[:2, :2] = [[np.cos(t), -np.sin(t)], [np.sin(t), np.cos(t)]]
+    R[:2, :2] = [[np.cos(t), -np.sin(t)], [np.sin(t), np.cos(t)]]
     sim.x[:] = sim.scene.X @ R.T
     sim.compute_forces()
     assert np.abs(sim.sigma).max() < 1e-9 * 1e9
