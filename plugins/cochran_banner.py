@@ -4,7 +4,8 @@ Initiation: the bond traction T_ij exceeds the spall strength Sigma.
 Growth: the bond accumulates its positive volume increments dV_ij (eq. 23) and
     w = min(1, (sum dV / (|A_ij| w_crit)) ^ (2/3)),
 the cumulative form of eq. 25, independent of the time step. sum dV / |A_ij| is
-an opening length, so w_crit is a length too.
+an opening length, so w_crit is a length too; Q.AREA carries the lattice factor
+that makes it the same length in 1D and 3D (docs/decisions.md).
 """
 
 from typing import Literal
@@ -34,8 +35,9 @@ def traction_over_strength(q, params):
 @jit
 def accumulated_opening(q, params, state, damage):
     dv = q[Q.VOLUME_INCREMENT]
-    if dv > 0.0:
-        state[0] += dv
+    if dv <= 0.0:
+        return damage  # only opening grows the damage; skipping the power here halves the stage's cost
+    state[0] += dv
     return min(1.0, (state[0] / (q[Q.AREA] * params[0])) ** (2.0 / 3.0))
 
 

@@ -15,12 +15,15 @@ os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 import numba  # noqa: E402
 
 
-def jit(fn=None, *, parallel: bool = False, cache: bool = True):
+def jit(fn=None, *, parallel: bool = False, cache: bool = True, inline: bool = False):
     """``cache=False`` for drivers that take a plugin's kernel as an argument: numba
     0.68 keys such specialisations by the kernel's address, so the disk cache never
-    hits and its pickling can fail ("underlying object has vanished")."""
+    hits and its pickling can fail ("underlying object has vanished").
+    ``inline=True`` for helpers with many array arguments called in a bond loop:
+    LLVM leaves such calls in place, and passing the arrays costs more than the work."""
 
     def wrap(f):
-        return numba.njit(cache=cache, fastmath=False, parallel=parallel, error_model="numpy")(f)
+        return numba.njit(cache=cache, fastmath=False, parallel=parallel, error_model="numpy",
+                          inline="always" if inline else "never")(f)
 
     return wrap(fn) if fn is not None else wrap

@@ -54,7 +54,10 @@ class Q(IntEnum):
     STRESS_J = 9  # 6 slots: stress of j in i's material axes
     DIRECTION = 15  # 3 slots: reference bond direction X_ij / |X_ij| in i's material axes
     VOLUME_INCREMENT = 18  # dV_ij of this step, 1/2 (V0_i dJ_i + V0_j dJ_j) (eq. 23)
-    AREA = 19  # |A_ij| = V_i V_j |L_i^-1 grad W_ij| in the reference configuration (eq. 15)
+    # |A_ij| = V_i V_j |L_i^-1 grad W_ij| in the reference configuration (eq. 15), times the
+    # lattice factor R_d (1 in 1D; core.damage.lattice_area_scale) so that a volume over
+    # this area is the same opening length in 1, 2 and 3 D
+    AREA = 19
     STRETCH = 20  # |x_ij| / |X_ij| - 1, the bond's engineering strain
     DT = 21  # the time step
     SIZE = 22

@@ -17,7 +17,7 @@ import numpy as np
 
 from .core.boundaries import impose_velocity, mirror_kinematics, mirror_tensor
 from .core.contact import contact_forces
-from .core.damage import damage_bonds, particle_measures, rows_with, symmetrise, visibility_bonds
+from .core.damage import bond_areas, damage_bonds, lattice_area_scale, particle_measures, rows_with, symmetrise, visibility_bonds
 from .core.forces import bond_forces, hourglass_stiffness
 from .core.kinematics import MODEL_PLASTIC_HYDRO, correction, deformation_and_stress
 from .deck.models import Deck
@@ -108,6 +108,9 @@ class Simulation:
             self.von_mises = np.zeros(nt)
             self.max_principal = np.zeros(nt)
             self._J_before = np.ones(nt)
+        # bond areas are kept only for laws that read them, and follow L^-1
+        self.bond_area = np.zeros(s.n_bonds if any(law.needs("area") for law in self.damage_laws) else 0)
+        self._area_scale = lattice_area_scale(s.dim, deck.kernel.h_factor)
         self.stage_calls = {"damage": 0}
         self.first_failure: float | None = None  # time the first bond reached damage 1
         self.update_correction()
@@ -130,6 +133,9 @@ class Simulation:
         rows = np.ones(s.n, np.bool_) if rows is None else rows
         correction(s.X, s.volume, s.offsets, s.neighbours, self.damage, s.h, s.dim, s.n, self.Linv, self.supported,
                    rows)
+        if len(self.bond_area):
+            bond_areas(s.X, s.volume, s.offsets, s.neighbours, s.h, s.dim, self._area_scale, self.Linv, rows,
+                       self.bond_area)
         if len(s.ghost_source):
             mirror_tensor(self.Linv, s.n, s.ghost_source, s.ghost_R)
             self.supported[s.n:] = self.supported[s.ghost_source]
@@ -159,7 +165,7 @@ class Simulation:
             self.damage_stage(dt)
             clock("damage")
         bond_forces(self.x, self.v, s.X, s.volume, s.density, self.J, self.sound_speed, s.offsets, s.neighbours,
-                    self.damage, s.h, s.dim, s.n, self.M, self.F, s.hourglass_modulus, self.deck.hourglass.coefficient,
+                    self.damage, s.h, s.dim, s.n, self.M, self.F, self.supported, s.hourglass_modulus, self.deck.hourglass.coefficient,
                     *self._viscosity, self.force, self.hourglass_force, self.viscous_force, self.viscous_heat)
         clock("bond forces")
         if self._has_contact:
@@ -183,15 +189,16 @@ class Simulation:
         self.stage_calls["damage"] += 1
         if len(s.ghost_source):
             mirror_tensor(self.sigma, s.n, s.ghost_source, s.ghost_R)
-        if any(law.needs[1] or law.needs[2] for law in self.damage_laws):
+        if any(law.needs("von_mises") or law.needs("max_principal") for law in self.damage_laws):
             particle_measures(self.sigma, s.n_total, self.von_mises, self.max_principal)
         dJ = self.J - self._J_before
+        failures = 0
         for law in self.damage_laws:
-            damage_bonds(law.first, law.last, law.criterion, law.criterion_params, law.growth, law.growth_params,
-                         law.needs, self.x, s.X, s.volume, s.offsets, s.neighbours, s.h, s.dim, self.Linv, self.sigma,
-                         s.axes, self.von_mises, self.max_principal, dJ, dt, self.damage, self.damaging,
-                         self.bond_state, self.failed)
-        if not self.failed.any():
+            failures += damage_bonds(law.first, law.last, law.criterion, law.criterion_params, law.needs_initiation,
+                                     law.growth, law.growth_params, law.needs_growth, self.x, s.X, s.volume,
+                                     s.offsets, s.neighbours, self.sigma, s.axes, self.von_mises, self.max_principal,
+                                     dJ, self.bond_area, dt, self.damage, self.damaging, self.bond_state, self.failed)
+        if not failures:
             return
         if self.first_failure is None:
             self.first_failure = self.time + dt  # the stage runs for the end of the step being taken
@@ -205,9 +212,6 @@ class Simulation:
         changed = np.zeros(s.n, np.bool_)
         rows_with(s.n, s.offsets, self.failed, changed)
         self.update_correction(changed)
-        if len(s.ghost_source):
-            mirror_tensor(self.Linv, s.n, s.ghost_source, s.ghost_R)
-            self.supported[s.n:] = self.supported[s.ghost_source]
         self.failed[:] = False
 
     def apply_constraints(self):

@@ -329,10 +329,11 @@ def test_chang_chang_in_the_damage_stage_owner_and_symmetrisation():
     needs = np.array([k in ("material_stress", "material_direction") for k in NEEDS])
     damage, damaging, failed = np.zeros(2), np.zeros(2, np.bool_), np.zeros(2, np.bool_)
     state = np.zeros((2, 1))
-    Linv = np.ascontiguousarray(np.broadcast_to(np.eye(3), (2, 3, 3)))
-    damage_bonds(0, 2, crit, p_init, grow, p_grow, needs, X.copy(), X, np.full(2, 1e-9), offsets, neighbours,
-                 np.full(2, 0.65e-3), 3, Linv, sigma, axes, np.zeros(2), np.zeros(2), np.zeros(2), 1e-9,
-                 damage, damaging, state, failed)
+    nothing = np.zeros(len(NEEDS), np.bool_)
+    count = damage_bonds(0, 2, crit, p_init, needs, grow, p_grow, nothing, X.copy(), X, np.full(2, 1e-9), offsets,
+                         neighbours, sigma, axes, np.zeros(2), np.zeros(2), np.zeros(2), np.zeros(0), 1e-9,
+                         damage, damaging, state, failed)
+    assert count == 1
     assert damaging.tolist() == [True, False]
     assert damage.tolist() == [1.0, 0.0]
     assert failed.tolist() == [True, False]

@@ -21,6 +21,31 @@ NEEDS = ("traction", "von_mises", "max_principal", "material_stress", "material_
          "volume_increment", "area", "stretch")
 
 
+def lattice_area_scale(dim: int, h_factor: float) -> float:
+    """R_d: how many times more bonds share a unit of cross-section in `dim`
+    dimensions than in 1D, for the same kernel and h / spacing.
+
+    On a cubic lattice V_i / |A_ij| of the bond to the first neighbour along an
+    axis is proportional to S_d = sum_m |f'(|m| / h)| m_x^2 / |m| (f the kernel's
+    shape; its normalisation cancels), so R_d = S_d / S_1. Dividing dV by
+    |A_ij| R_d makes the void opening of Cochran-Banner the same length in 1, 2
+    and 3 D (the 3D flyer-plate column spalls where the 1D model does).
+    """
+
+    def moment(d):
+        reach = int(np.ceil(2.0 * h_factor))
+        axes = np.meshgrid(*[np.arange(-reach, reach + 1)] * d, indexing="ij")
+        m = np.stack([a.ravel() for a in axes], axis=1).astype(float)
+        r = np.sqrt((m * m).sum(axis=1))
+        q = r / h_factor
+        keep = (r > 0) & (q < 2.0)
+        q, r, mx = q[keep], r[keep], m[keep, 0]
+        slope = np.where(q < 1.0, 3.0 * q - 2.25 * q * q, 0.75 * (2.0 - q) ** 2)
+        return float(np.sum(slope * mx * mx / r))
+
+    return moment(dim) / moment(1)
+
+
 @jit(parallel=True)
 def particle_measures(sigma, n_total, von_mises, max_principal):
     """Von Mises stress and largest principal stress of every particle (ghosts too)."""
@@ -57,64 +82,93 @@ def _rotate_voigt(R, s, out, at):
     out[at + 3], out[at + 4], out[at + 5] = t[1, 2], t[0, 2], t[0, 1]
 
 
+@jit(parallel=True)
+def bond_areas(X, volume, offsets, neighbours, h, dim, area_scale, Linv, rows, area):
+    """Q.AREA of every bond of the particles flagged in `rows`: |A_ij| R_d with the
+    current L_i^-1 (it changes only where the bond set does)."""
+    for i in prange(len(rows)):
+        if not rows[i]:
+            continue
+        for k in range(offsets[i], offsets[i + 1]):
+            j = neighbours[k]
+            d0, d1, d2 = X[j, 0] - X[i, 0], X[j, 1] - X[i, 1], X[j, 2] - X[i, 2]
+            r0 = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+            s = -volume[i] * volume[j] * dw_dr(r0, h[i], dim) / r0
+            g0, g1, g2 = s * d0, s * d1, s * d2
+            a0 = Linv[i, 0, 0] * g0 + Linv[i, 0, 1] * g1 + Linv[i, 0, 2] * g2
+            a1 = Linv[i, 1, 0] * g0 + Linv[i, 1, 1] * g1 + Linv[i, 1, 2] * g2
+            a2 = Linv[i, 2, 0] * g0 + Linv[i, 2, 1] * g1 + Linv[i, 2, 2] * g2
+            area[k] = area_scale * np.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
+
+
+@jit(inline=True)
+def _fill(q, needs, i, j, k, x, X, volume, sigma, axes, von_mises, max_principal, dJ, area):
+    """The slots of q that `needs` asks for, for bond k = (i, j)."""
+    d0, d1, d2 = X[j, 0] - X[i, 0], X[j, 1] - X[i, 1], X[j, 2] - X[i, 2]
+    r0 = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+    if needs[0] or needs[7]:
+        x0, x1, x2 = x[j, 0] - x[i, 0], x[j, 1] - x[i, 1], x[j, 2] - x[i, 2]
+        r = np.sqrt(x0 * x0 + x1 * x1 + x2 * x2)
+        if needs[0]:
+            n0, n1, n2 = x0 / r, x1 / r, x2 / r
+            t = 0.0
+            for p in (i, j):
+                s = sigma[p]
+                t += (n0 * (s[0, 0] * n0 + s[0, 1] * n1 + s[0, 2] * n2)
+                      + n1 * (s[1, 0] * n0 + s[1, 1] * n1 + s[1, 2] * n2)
+                      + n2 * (s[2, 0] * n0 + s[2, 1] * n1 + s[2, 2] * n2))
+            q[Q.TRACTION] = 0.5 * t
+        if needs[7]:
+            q[Q.STRETCH] = r / r0 - 1.0
+    if needs[1]:
+        q[Q.VON_MISES] = 0.5 * (von_mises[i] + von_mises[j])
+    if needs[2]:
+        q[Q.MAX_PRINCIPAL] = 0.5 * (max_principal[i] + max_principal[j])
+    R = axes[i]
+    if needs[3]:
+        _rotate_voigt(R, sigma[i], q, Q.STRESS_I)
+        _rotate_voigt(R, sigma[j], q, Q.STRESS_J)
+    if needs[4]:
+        for a in range(3):
+            q[Q.DIRECTION + a] = (R[a, 0] * d0 + R[a, 1] * d1 + R[a, 2] * d2) / r0
+    if needs[5]:
+        q[Q.VOLUME_INCREMENT] = 0.5 * (volume[i] * dJ[i] + volume[j] * dJ[j])
+    if needs[6]:
+        q[Q.AREA] = area[k]
+
+
 @jit(parallel=True, cache=False)
-def damage_bonds(first, last, criterion, p_init, growth, p_grow, needs,
-                 x, X, volume, offsets, neighbours, h, dim, Linv, sigma, axes, von_mises, max_principal, dJ, dt,
+def damage_bonds(first, last, criterion, p_init, needs_initiation, growth, p_grow, needs_growth,
+                 x, X, volume, offsets, neighbours, sigma, axes, von_mises, max_principal, dJ, area, dt,
                  damage, damaging, state, failed):
     """Initiation and growth for the bonds of particles first..last-1; marks in
-    `failed` the bonds that reach damage 1 in this step."""
+    `failed` the bonds that reach damage 1 in this step and returns how many.
+    A bond not yet damaging pays only for what the criterion reads; a damaging
+    one only for what the growth law reads."""
+    growth_only = needs_growth & ~needs_initiation
+    count = 0
     for i in prange(first, last):
         q = np.zeros(Q_SIZE)
         q[Q.DT] = dt
-        R = axes[i]
         for k in range(offsets[i], offsets[i + 1]):
             if damage[k] >= 1.0:
                 continue
             j = neighbours[k]
-            d0, d1, d2 = X[j, 0] - X[i, 0], X[j, 1] - X[i, 1], X[j, 2] - X[i, 2]
-            r0 = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
-            if needs[0] or needs[7]:
-                x0, x1, x2 = x[j, 0] - x[i, 0], x[j, 1] - x[i, 1], x[j, 2] - x[i, 2]
-                r = np.sqrt(x0 * x0 + x1 * x1 + x2 * x2)
-                if needs[0]:
-                    n0, n1, n2 = x0 / r, x1 / r, x2 / r
-                    t = 0.0
-                    for p in (i, j):
-                        s = sigma[p]
-                        t += (n0 * (s[0, 0] * n0 + s[0, 1] * n1 + s[0, 2] * n2)
-                              + n1 * (s[1, 0] * n0 + s[1, 1] * n1 + s[1, 2] * n2)
-                              + n2 * (s[2, 0] * n0 + s[2, 1] * n1 + s[2, 2] * n2))
-                    q[Q.TRACTION] = 0.5 * t
-                if needs[7]:
-                    q[Q.STRETCH] = r / r0 - 1.0
-            if needs[1]:
-                q[Q.VON_MISES] = 0.5 * (von_mises[i] + von_mises[j])
-            if needs[2]:
-                q[Q.MAX_PRINCIPAL] = 0.5 * (max_principal[i] + max_principal[j])
-            if needs[3]:
-                _rotate_voigt(R, sigma[i], q, Q.STRESS_I)
-                _rotate_voigt(R, sigma[j], q, Q.STRESS_J)
-            if needs[4]:
-                for a in range(3):
-                    q[Q.DIRECTION + a] = (R[a, 0] * d0 + R[a, 1] * d1 + R[a, 2] * d2) / r0
-            if needs[5]:
-                q[Q.VOLUME_INCREMENT] = 0.5 * (volume[i] * dJ[i] + volume[j] * dJ[j])
-            if needs[6]:
-                s = -volume[i] * volume[j] * dw_dr(r0, h[i], dim) / r0
-                g0, g1, g2 = s * d0, s * d1, s * d2
-                a0 = Linv[i, 0, 0] * g0 + Linv[i, 0, 1] * g1 + Linv[i, 0, 2] * g2
-                a1 = Linv[i, 1, 0] * g0 + Linv[i, 1, 1] * g1 + Linv[i, 1, 2] * g2
-                a2 = Linv[i, 2, 0] * g0 + Linv[i, 2, 1] * g1 + Linv[i, 2, 2] * g2
-                q[Q.AREA] = np.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
-            if not damaging[k]:
-                if criterion(q, p_init) >= 1.0:
-                    damaging[k] = True
             if damaging[k]:
-                w = growth(q, p_grow, state[k], damage[k])
-                if w > damage[k]:
-                    damage[k] = min(w, 1.0)
-                    if damage[k] >= 1.0:
-                        failed[k] = True
+                _fill(q, needs_growth, i, j, k, x, X, volume, sigma, axes, von_mises, max_principal, dJ, area)
+            else:
+                _fill(q, needs_initiation, i, j, k, x, X, volume, sigma, axes, von_mises, max_principal, dJ, area)
+                if criterion(q, p_init) < 1.0:
+                    continue
+                damaging[k] = True
+                _fill(q, growth_only, i, j, k, x, X, volume, sigma, axes, von_mises, max_principal, dJ, area)
+            w = growth(q, p_grow, state[k], damage[k])
+            if w > damage[k]:
+                damage[k] = min(w, 1.0)
+                if damage[k] >= 1.0:
+                    failed[k] = True
+                    count += 1
+    return count
 
 
 @jit(parallel=True, cache=False)

@@ -15,7 +15,7 @@ from .kernel import dw_dr, w
 
 
 @jit(parallel=True)
-def bond_forces(x, v, X, volume, density, J, sound_speed, offsets, neighbours, damage, h, dim, n, M, F,
+def bond_forces(x, v, X, volume, density, J, sound_speed, offsets, neighbours, damage, h, dim, n, M, F, supported,
                 hourglass_modulus, hourglass_coefficient, viscosity_linear, viscosity_quadratic,
                 force, hourglass_force, viscous_force, viscous_heat):
     """Internal force on every real particle, and its hourglass and viscous parts.
@@ -28,6 +28,11 @@ def bond_forces(x, v, X, volume, density, J, sound_speed, offsets, neighbours, d
     Pi_ij = (-a c mu + b mu^2) / rho between approaching particles,
     mu = h v_ij.x_ij / (r^2 + 0.01 h^2), acting along the current bond. The power
     it dissipates, f_ij . (v_j - v_i), is shared equally as heat by i and j.
+
+    A particle that has lost its support (or turned inside out) has no F: the hourglass
+    prediction and the density then come from the other end alone, and a bond
+    between two such particles has neither term, or F = 0 would pull the
+    fragments together.
     """
     viscous = viscosity_linear > 0.0 or viscosity_quadratic > 0.0
     for i in prange(n):
@@ -47,12 +52,17 @@ def bond_forces(x, v, X, volume, density, J, sound_speed, offsets, neighbours, d
             f0 += (M[i, 0, 0] + M[j, 0, 0]) * g0 + (M[i, 0, 1] + M[j, 0, 1]) * g1 + (M[i, 0, 2] + M[j, 0, 2]) * g2
             f1 += (M[i, 1, 0] + M[j, 1, 0]) * g0 + (M[i, 1, 1] + M[j, 1, 1]) * g1 + (M[i, 1, 2] + M[j, 1, 2]) * g2
             f2 += (M[i, 2, 0] + M[j, 2, 0]) * g0 + (M[i, 2, 1] + M[j, 2, 1]) * g1 + (M[i, 2, 2] + M[j, 2, 2]) * g2
+            wi = 1.0 if supported[i] and J[i] > 0.0 else 0.0
+            wj = 1.0 if supported[j] and J[j] > 0.0 else 0.0
+            if wi + wj == 0.0:
+                continue
+            wi, wj = wi / (wi + wj), wj / (wi + wj)
             if hourglass_coefficient > 0.0:
                 x0, x1, x2 = x[j, 0] - x[i, 0], x[j, 1] - x[i, 1], x[j, 2] - x[i, 2]
                 r = np.sqrt(x0 * x0 + x1 * x1 + x2 * x2)
-                e0 = 0.5 * ((F[i, 0, 0] + F[j, 0, 0]) * d0 + (F[i, 0, 1] + F[j, 0, 1]) * d1 + (F[i, 0, 2] + F[j, 0, 2]) * d2) - x0
-                e1 = 0.5 * ((F[i, 1, 0] + F[j, 1, 0]) * d0 + (F[i, 1, 1] + F[j, 1, 1]) * d1 + (F[i, 1, 2] + F[j, 1, 2]) * d2) - x1
-                e2 = 0.5 * ((F[i, 2, 0] + F[j, 2, 0]) * d0 + (F[i, 2, 1] + F[j, 2, 1]) * d1 + (F[i, 2, 2] + F[j, 2, 2]) * d2) - x2
+                e0 = (wi * F[i, 0, 0] + wj * F[j, 0, 0]) * d0 + (wi * F[i, 0, 1] + wj * F[j, 0, 1]) * d1 + (wi * F[i, 0, 2] + wj * F[j, 0, 2]) * d2 - x0
+                e1 = (wi * F[i, 1, 0] + wj * F[j, 1, 0]) * d0 + (wi * F[i, 1, 1] + wj * F[j, 1, 1]) * d1 + (wi * F[i, 1, 2] + wj * F[j, 1, 2]) * d2 - x1
+                e2 = (wi * F[i, 2, 0] + wj * F[j, 2, 0]) * d0 + (wi * F[i, 2, 1] + wj * F[j, 2, 1]) * d1 + (wi * F[i, 2, 2] + wj * F[j, 2, 2]) * d2 - x2
                 # mismatch along the bond: > 0 means j sits closer than F predicts
                 mismatch = (e0 * x0 + e1 * x1 + e2 * x2) / r
                 stiffness = (intact * hourglass_coefficient * 0.5 * (hourglass_modulus[i] + hourglass_modulus[j])
@@ -68,7 +78,7 @@ def bond_forces(x, v, X, volume, density, J, sound_speed, offsets, neighbours, d
                     r = np.sqrt(x0 * x0 + x1 * x1 + x2 * x2)
                     hi = h[i]
                     mu = hi * approach / (r * r + 0.01 * hi * hi)
-                    rho = 0.5 * (density[i] / J[i] + density[j] / J[j])
+                    rho = (wi * density[i] / J[i] if wi > 0.0 else 0.0) + (wj * density[j] / J[j] if wj > 0.0 else 0.0)
                     c_ij = 0.5 * (sound_speed[i] + sound_speed[j])
                     Pi = (-viscosity_linear * c_ij * mu + viscosity_quadratic * mu * mu) / rho
                     # m_i m_j Pi grad W(x_ij), pushing i away from j

@@ -25,8 +25,12 @@ class BodyDamage:
     growth_params: np.ndarray
     rule: Callable | None
     rule_params: np.ndarray
-    needs: np.ndarray  # bool per entry of core.damage.NEEDS
+    needs_initiation: np.ndarray  # bool per entry of core.damage.NEEDS
+    needs_growth: np.ndarray
     state_size: int
+
+    def needs(self, quantity: str) -> bool:
+        return bool(self.needs_initiation[NEEDS.index(quantity)] or self.needs_growth[NEEDS.index(quantity)])
 
 
 def compile_damage(deck, scene) -> list[BodyDamage]:
@@ -46,7 +50,8 @@ def compile_damage(deck, scene) -> list[BodyDamage]:
         rule, p_rule = None, np.zeros(1)
         if damage.visibility is not None and damage.visibility.rule != "none":
             rule, p_rule = registry.laws("visibility")[damage.visibility.rule].law.compile(damage.visibility)
-        needs = np.array([q in initiation.needs or q in growth.needs for q in NEEDS])
         out.append(BodyDamage(int(rows[0]), int(rows[-1]) + 1, criterion, np.asarray(p_init, float), grow,
-                              np.asarray(p_grow, float), rule, np.asarray(p_rule, float), needs, growth.state_size))
+                              np.asarray(p_grow, float), rule, np.asarray(p_rule, float),
+                              np.array([q in initiation.needs for q in NEEDS]),
+                              np.array([q in growth.needs for q in NEEDS]), growth.state_size))
     return out

@@ -1,0 +1,72 @@
+"""The damage stage's own bookkeeping: bond areas that mean the same in every
+dimension, lost support that leaves no spurious force, and a scene without
+damage that never enters the stage."""
+
+import numpy as np
+import pytest
+
+from conftest import deck_from
+from sphdmg.core.damage import lattice_area_scale
+from sphdmg.simulation import Simulation
+
+
+def _block(dim, cells, damage=True, spacing=1e-4):
+    size = [cells * spacing] * dim
+    body = {"material": "al", "spacing": spacing, "geometry": {"type": "box", "min": [0.0] * dim, "max": size}}
+    if damage:
+        body["damage"] = {"initiation": {"law": "cochran_banner", "spall_strength": "1.2 GPa"},
+                          "growth": {"law": "cochran_banner", "critical_damage": "0.007 mm"}}
+    return deck_from({
+        "title": "block", "dimension": dim, "kernel": {"h_factor": 1.3}, "time": {"end": 1e-7},
+        "materials": {"al": {"model": "linear_elastic", "density": 2700, "youngs_modulus": "70 GPa",
+                             "poisson_ratio": 0.3}},
+        "bodies": {"block": body}, "output": {"file": "block.h5"}})
+
+
+def _axis_bond_opening_length(dim):
+    """V_i / Q.AREA of the centre particle's bond to its first neighbour along x."""
+    sim = Simulation(_block(dim, 9))
+    s = sim.scene
+    centre = np.argmin(np.linalg.norm(s.X[: s.n, :dim] - 4.5e-4, axis=1))
+    for k in range(s.offsets[centre], s.offsets[centre + 1]):
+        d = s.X[s.neighbours[k]] - s.X[centre]
+        if abs(d[0] - 1e-4) < 1e-9 and np.linalg.norm(d[1:]) < 1e-9:
+            return s.volume[centre] / sim.bond_area[k]
+    raise AssertionError("no axis bond")
+
+
+def test_void_opening_is_the_same_length_in_1d_2d_and_3d():
+    """dV / Q.AREA for the same volumetric strain is the same opening whatever the
+    dimension, so Cochran-Banner's w_crit is one number for 1D and 3D decks."""
+    one = _axis_bond_opening_length(1)
+    assert _axis_bond_opening_length(2) == pytest.approx(one, rel=1e-9)
+    assert _axis_bond_opening_length(3) == pytest.approx(one, rel=1e-9)
+
+
+def test_lattice_factor_is_one_in_1d_and_counts_bonds_in_3d():
+    assert lattice_area_scale(1, 1.3) == 1.0
+    # sum over the lattice shells within 2h = 2.6 spacings, worked by hand: 9.13 / 2.59
+    assert lattice_area_scale(3, 1.3) == pytest.approx(3.44, abs=0.01)
+
+
+def test_a_particle_without_support_is_not_pulled_by_hourglass_springs():
+    """F = 0 at a particle that lost its support; the hourglass prediction must not
+    use it, or the springs would pull its neighbours onto it."""
+    sim = Simulation(_block(3, 6, damage=False))
+    lost = 40
+    sim.supported[lost] = False
+    sim.Linv[lost] = 0.0
+    sim.compute_forces()
+    scale = np.abs(sim.force).max() + 1e-30
+    assert np.abs(sim.hourglass_force).max() <= 1e-12 * max(scale, 1.0)
+
+
+def test_a_scene_without_damage_never_runs_the_damage_stage():
+    sim = Simulation(_block(3, 4, damage=False))
+    for _ in range(5):
+        sim.step(sim.stable_dt())
+    assert sim.stage_calls["damage"] == 0
+    with_laws = Simulation(_block(3, 4))
+    for _ in range(5):
+        with_laws.step(with_laws.stable_dt())
+    assert with_laws.stage_calls["damage"] == 6  # the forces of setup, then one per step
