@@ -14,6 +14,7 @@ from pathlib import Path
 from . import __version__
 
 EXIT_OK, EXIT_FAILED, EXIT_INVALID = 0, 1, 2
+_BENCH_CASES = ("throughput", "damage_cost", "startup", "lammps")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -49,6 +50,13 @@ def _parser() -> argparse.ArgumentParser:
                    help="include the laws of every installed plugin (default: the built-in laws, as checked in)")
 
     sub.add_parser("plugins", help="list the damage laws of the installed plugins, and plugins that failed to load")
+
+    b = sub.add_parser("bench", help="time the solver: throughput, damage-stage cost, start-up")
+    b.add_argument("--sizes", default="30", help="target cells per edge of the throughput block, e.g. 30,50,80")
+    b.add_argument("--threads", default="1,2", help="thread counts to time, e.g. 1,2")
+    b.add_argument("--steps", type=int, default=20, help="timed steps per case (after 3 untimed ones)")
+    b.add_argument("--only", default=",".join(_BENCH_CASES), help=f"cases to run, of {','.join(_BENCH_CASES)}")
+    b.add_argument("-o", "--output-dir", default=".", help="where bench.json goes (default: here)")
 
     pl = sub.add_parser("plot", help="PNG of the gauge histories of an output file")
     pl.add_argument("h5")
@@ -147,7 +155,35 @@ def _cmd_plot(args) -> int:
     return EXIT_OK
 
 
-_COMMANDS = {"run": _cmd_run, "validate": _cmd_validate, "schema": _cmd_schema, "plot": _cmd_plot,
+def _int_list(text: str, option: str) -> list[int]:
+    try:
+        values = [int(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        values = []
+    if not values or min(values) < 1:
+        raise ValueError(f"error: {option}: expected positive integers separated by commas, got '{text}'")
+    return values
+
+
+def _cmd_bench(args) -> int:
+    from .bench import run_bench
+
+    try:
+        sizes, threads = _int_list(args.sizes, "--sizes"), _int_list(args.threads, "--threads")
+    except ValueError as exc:
+        return _fail(str(exc), EXIT_INVALID)
+    only = {c.strip() for c in args.only.split(",") if c.strip()}
+    unknown = only - set(_BENCH_CASES)
+    if unknown or not only:
+        return _fail(f"error: --only: unknown case(s) {', '.join(sorted(unknown)) or '(none given)'}; "
+                     f"expected some of {', '.join(_BENCH_CASES)}", EXIT_INVALID)
+    if args.steps < 1:
+        return _fail(f"error: --steps: expected a positive integer, got {args.steps}", EXIT_INVALID)
+    run_bench(sizes, threads, args.steps, only, Path(args.output_dir))
+    return EXIT_OK
+
+
+_COMMANDS = {"run": _cmd_run, "bench": _cmd_bench, "validate": _cmd_validate, "schema": _cmd_schema, "plot": _cmd_plot,
              "plugins": _cmd_plugins}
 
 

@@ -1,0 +1,226 @@
+"""`sphdmg bench`: how fast, for what it costs, measured the same way every time.
+
+Each case runs in a fresh interpreter (``python -m sphdmg.bench CASE.json``) so
+that its thread count is its own and its peak memory is not inflated by the
+cases before it. The parent prints a table and writes ``bench.json``.
+
+Cases:
+- ``throughput``: a 3D elastic-plastic Al block with Cochran-Banner bonds, hit
+  by an Al slab through penalty contact, at n^3 target particles; particle-steps
+  and bond updates per second, the share of each stage, peak memory per particle.
+- ``damage_cost``: a 3D block whose bonds are all checked by Cochran-Banner,
+  once with every bond damaging, once with none, once without damage laws: the
+  share of the step the damage stage takes.
+- ``startup``: the 1D flyer plate end to end, with an empty numba cache (cold)
+  and again with the cache it left (warm).
+- ``lammps``: the throughput scene in LAMMPS smd/tlsph, when the ``lammps``
+  module is installed (``pip install ".[bench]"``); otherwise reported as skipped.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+SPACING = 1e-4  # m; the scene is scaled by particle count, not by size
+
+AL = {"model": "elastic_plastic_hydro", "density": 2703, "shear_modulus": "27.6 GPa", "yield_stress": "0.29 GPa",
+      "hardening_modulus": 0,
+      "eos": {"type": "mie_gruneisen", "c0": 5240, "s1": 1.4, "s2": 0, "s3": 0, "gamma0": 1.97, "b": 0.48}}
+
+
+def _cochran_banner(spall_strength: str = "1.2 GPa", critical_damage: str = "0.007 mm") -> dict:
+    return {"initiation": {"law": "cochran_banner", "spall_strength": spall_strength},
+            "growth": {"law": "cochran_banner", "critical_damage": critical_damage}}
+
+
+def throughput_deck(cells: int) -> dict:
+    side = cells * SPACING
+    slab = max(2, cells // 4) * SPACING
+    return {
+        "title": f"bench: {cells}^3 Al block with Cochran-Banner bonds hit by an Al slab", "dimension": 3,
+        "kernel": {"h_factor": 1.3}, "time": {"end": 1.0, "cfl": 0.3},
+        "viscosity": {"linear": 0.5, "quadratic": 1.0}, "materials": {"al": AL},
+        "bodies": {
+            "target": {"material": "al", "spacing": SPACING, "damage": _cochran_banner(),
+                       "geometry": {"type": "box", "min": [0, 0, 0], "max": [side, side, side]}},
+            "slab": {"material": "al", "spacing": SPACING, "velocity": [0, 0, "-300 m/s"],
+                     "geometry": {"type": "box", "min": [0, 0, side + 0.5 * SPACING],
+                                  "max": [side, side, side + 0.5 * SPACING + slab]}}},
+        "contact": [{"bodies": ["target", "slab"]}],
+        "output": {"file": "bench.h5"}}
+
+
+def damage_cost_deck(cells: int, damage: str) -> dict:
+    """`damage` is "all" (every bond damaging from the first step, none fails),
+    "never" (laws configured, nothing initiates) or "none" (no damage laws)."""
+    side = cells * SPACING
+    body = {"material": "al", "spacing": SPACING,
+            "velocity": {"type": "linear", "axis": 2, "from": "-20 m/s", "to": "20 m/s"},
+            "geometry": {"type": "box", "min": [0, 0, 0], "max": [side, side, side]}}
+    if damage != "none":
+        body["damage"] = _cochran_banner("1 Pa" if damage == "all" else "100 GPa", "1 m")
+    return {"title": f"bench: damage stage cost, {damage}", "dimension": 3, "kernel": {"h_factor": 1.3},
+            "time": {"end": 1.0, "cfl": 0.3}, "materials": {"al": AL}, "bodies": {"block": body},
+            "output": {"file": "bench.h5"}}
+
+
+# ----------------------------------------------------------------- in the child
+
+
+def _peak_rss() -> float:
+    """Peak resident memory of this process so far, bytes (Linux reports KiB)."""
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024.0
+
+
+def _array_bytes(*objects) -> int:
+    """What the solver holds in numpy arrays (state, scene, bonds); numba's and
+    LLVM's own memory is a fixed cost and shows in the peak RSS instead."""
+    import numpy as np
+
+    seen, total = set(), 0
+    for obj in objects:
+        for value in vars(obj).values():
+            values = value if isinstance(value, (list, tuple)) else [value]
+            for v in values:
+                if isinstance(v, np.ndarray) and id(v) not in seen:
+                    seen.add(id(v))
+                    total += v.nbytes
+    return total
+
+
+def _time_steps(deck_data: dict, steps: int) -> dict:
+    from .deck.load import parse_deck
+    from .simulation import Simulation
+
+    deck = parse_deck(deck_data)
+    sim = Simulation(deck, profile=True)
+    for _ in range(3):  # the first steps still compile
+        sim.step(sim.stable_dt())
+    sim.profile.clear()
+    start = sim._last_tick = time.perf_counter()
+    for _ in range(steps):
+        sim.step(sim.stable_dt())
+    sim._clock("other")
+    wall = time.perf_counter() - start
+    s = sim.scene
+    total = sum(sim.profile.values()) or 1.0
+    return {"particles": s.n, "ghosts": s.n_total - s.n, "bonds": s.n_bonds, "steps": steps, "wall_s": wall,
+            "particle_steps_per_s": s.n * steps / wall, "bond_updates_per_s": s.n_bonds * steps / wall,
+            "bytes_per_particle": _array_bytes(sim, s, *sim.damage_laws) / s.n, "peak_rss_mb": _peak_rss() / 2**20,
+            "stage_share": {k: v / total for k, v in sorted(sim.profile.items(), key=lambda kv: -kv[1])},
+            "damaging_bonds": int(sim.damaging.sum()) if sim.damage_laws else 0}
+
+
+def _child(spec_path: str):
+    spec = json.loads(Path(spec_path).read_text())
+    import numba
+
+    numba.set_num_threads(spec["threads"])
+    print(json.dumps(_time_steps(spec["deck"], spec["steps"])))
+
+
+# ---------------------------------------------------------------- in the parent
+
+
+def _in_child(deck: dict, threads: int, steps: int) -> dict:
+    with tempfile.TemporaryDirectory() as tmp:
+        spec = Path(tmp, "case.json")
+        spec.write_text(json.dumps({"deck": deck, "threads": threads, "steps": steps}))
+        env = dict(os.environ, NUMBA_NUM_THREADS=str(max(threads, 1)))
+        out = subprocess.run([sys.executable, "-m", "sphdmg.bench", str(spec)], capture_output=True, text=True,
+                             env=env, cwd=tmp)
+    if out.returncode != 0:
+        raise RuntimeError(f"benchmark case failed:\n{out.stderr[-2000:]}")
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def _startup(example: Path) -> dict:
+    """Wall time of `sphdmg run` on the 1D flyer plate, cold then warm numba cache."""
+    times = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        env = dict(os.environ, NUMBA_CACHE_DIR=str(Path(tmp, "numba-cache")))
+        for label in ("cold", "warm"):
+            start = time.perf_counter()
+            out = subprocess.run([sys.executable, "-m", "sphdmg", "run", str(example), "-o", str(Path(tmp, "f.h5")),
+                                  "--quiet"], capture_output=True, text=True, env=env)
+            times[f"{label}_s"] = time.perf_counter() - start
+            if out.returncode != 0:
+                raise RuntimeError(f"flyer plate failed:\n{out.stderr[-2000:]}")
+    return times
+
+
+def _lammps_available() -> bool:
+    try:
+        import lammps  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def run_bench(sizes: list[int], threads: list[int], steps: int, only: set[str], output_dir: Path,
+              stream=sys.stdout) -> dict:
+    results: dict = {"machine": {"cpus": os.cpu_count(), "python": sys.version.split()[0]}}
+    say = lambda text: print(text, file=stream, flush=True)  # noqa: E731
+
+    if "throughput" in only:
+        rows = []
+        say(f"{'cells':>6} {'threads':>7} {'particles':>9} {'bonds':>9} {'particle-steps/s':>17} "
+            f"{'bond-updates/s':>15} {'B/particle':>10} {'peak RSS':>9}  largest stages")
+        for cells in sizes:
+            for t in threads:
+                r = _in_child(throughput_deck(cells), t, steps)
+                r.update(cells=cells, threads=t)
+                rows.append(r)
+                top = ", ".join(f"{k} {100 * v:.0f} %" for k, v in list(r["stage_share"].items())[:3])
+                say(f"{cells:>6} {t:>7} {r['particles']:>9} {r['bonds']:>9} {r['particle_steps_per_s']:>17.3e} "
+                    f"{r['bond_updates_per_s']:>15.3e} {r['bytes_per_particle']:>10.0f} {r['peak_rss_mb']:>6.0f} MB  {top}")
+        results["throughput"] = rows
+        for cells in sizes:
+            by = {r["threads"]: r["particle_steps_per_s"] for r in rows if r["cells"] == cells}
+            if 1 in by and 2 in by:
+                say(f"  {cells}^3: 2 threads / 1 thread = {by[2] / by[1]:.2f}")
+
+    if "damage_cost" in only:
+        cells = min(sizes + [20])
+        rows = {}
+        for damage in ("all", "never", "none"):
+            r = _in_child(damage_cost_deck(cells, damage), threads[-1], steps)
+            rows[damage] = r
+            say(f"damage cost, {damage:>5} bonds damaging: {1e3 * r['wall_s'] / steps:7.2f} ms/step, damage stage "
+                f"{100 * r['stage_share'].get('damage', 0.0):4.1f} % of the step")
+        say(f"  without damage laws / with laws that never initiate: "
+            f"{rows['never']['wall_s'] / rows['none']['wall_s']:.2f} x faster")
+        results["damage_cost"] = rows
+
+    if "startup" in only:
+        example = Path(__file__).resolve().parents[1] / "examples" / "flyer_plate_1d.json"
+        if example.is_file():
+            results["startup"] = _startup(example)
+            say(f"1D flyer plate end to end: cold {results['startup']['cold_s']:.1f} s, "
+                f"warm {results['startup']['warm_s']:.1f} s")
+        else:
+            say("startup: examples/flyer_plate_1d.json not found (run from a source checkout); skipped")
+
+    if "lammps" in only:
+        if _lammps_available():
+            say("lammps: the side-by-side LAMMPS smd/tlsph case is not written yet; skipped")
+        else:
+            say("lammps: the 'lammps' module is not installed (pip install '.[bench]'); skipped")
+        results["lammps"] = None
+
+    output_dir.mkdir(parents=True, exist_ok=True)
+    path = output_dir / "bench.json"
+    path.write_text(json.dumps(results, indent=2))
+    say(f"wrote {path}")
+    return results
+
+
+if __name__ == "__main__":
+    _child(sys.argv[1])
