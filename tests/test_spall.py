@@ -73,3 +73,26 @@ def test_bonds_break_in_the_target_only_around_the_spall_plane(modes):
     assert np.all(sim.scene.body[pairs[:, 0]] == target)
     # the converged hydrocode's first failure (1.2 GPa cutoff) is at 4.75 mm
     assert np.all(np.abs(x - 4.75e-3) <= 0.5e-3 + 1e-9), f"broken bonds between {x.min()} and {x.max()} m"
+
+
+def test_3d_column_starts_to_spall_when_the_1d_model_does():
+    """With the lattice factor in Q.AREA one w_crit means the same opening in 1D and
+    3D: the 4 x 4 column's first bond fails within 1 % of the 1D time (100 um).
+    (Without it a 2 x 2 column failed 4 % earlier.)"""
+    spacing = 1e-4
+    one = copy.deepcopy(DECK)
+    three = example("flyer_plate_3d.json")
+    w = 4 * spacing
+    for deck in (one, three):
+        deck["time"]["end"] = "3.2 us"
+        for b in deck["bodies"].values():
+            b["spacing"] = spacing
+    for b in three["bodies"].values():
+        b["geometry"]["max"][:2] = [w, w]
+    for p in three["boundaries"]:
+        p["point"] = [w if v else 0 for v in p["point"]]
+    three["gauges"]["pmma"]["at"][:2] = [1.5 * spacing, 1.5 * spacing]
+    t1 = run(deck_from(one), write=False, progress=False).summary["first_bond_failure"]
+    t3 = run(deck_from(three), write=False, progress=False).summary["first_bond_failure"]
+    assert t1 > 0 and t3 > 0
+    assert t3 / t1 - 1 == pytest.approx(0, abs=0.01)
