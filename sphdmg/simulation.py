@@ -17,7 +17,8 @@ import numpy as np
 
 from .core.boundaries import impose_velocity, mirror_kinematics, mirror_tensor
 from .core.contact import contact_forces
-from .core.damage import bond_areas, damage_bonds, lattice_area_scale, particle_measures, rows_with, symmetrise, visibility_bonds
+from .core.damage import (bond_areas, damage_bonds, lattice_area_scale, particle_measures, rows_with, symmetrise,
+                          visibility_bonds)
 from .core.forces import bond_forces, hourglass_stiffness
 from .core.kinematics import MODEL_PLASTIC_HYDRO, correction, deformation_and_stress
 from .deck.models import Deck
@@ -165,8 +166,9 @@ class Simulation:
             self.damage_stage(dt)
             clock("damage")
         bond_forces(self.x, self.v, s.X, s.volume, s.density, self.J, self.sound_speed, s.offsets, s.neighbours,
-                    self.damage, s.h, s.dim, s.n, self.M, self.F, self.supported, s.hourglass_modulus, self.deck.hourglass.coefficient,
-                    *self._viscosity, self.force, self.hourglass_force, self.viscous_force, self.viscous_heat)
+                    self.damage, s.h, s.dim, s.n, self.M, self.F, self.supported, s.hourglass_modulus,
+                    self.deck.hourglass.coefficient, *self._viscosity, self.force, self.hourglass_force,
+                    self.viscous_force, self.viscous_heat)
         clock("bond forces")
         if self._has_contact:
             contact_forces(self.x, s.body, s.contact_candidates, s.n, s.dim, s.contact_allowed, s.contact_distance,
