@@ -14,7 +14,10 @@ a ``register`` callback and calls it with law objects. Hooks run once, when the
 registry loads, never during a run: a law hands the core numba-jitted kernels
 (`Law.compile`), and the step calls those.
 
-Kernels and their fixed signatures (all arguments float64 arrays or scalars):
+Kernels are module-level ``@jit`` functions: the core imports them by name into a
+damage driver that numba caches (``core/drivers.py``); a kernel defined inside a
+function works too, but compiles in every run. Their fixed signatures (all
+arguments float64 arrays or scalars):
 
 ``criterion(q, params) -> float``
     q is the bond's row of quantities (see ``Q``), params the law's packed floats.

@@ -17,8 +17,7 @@ import numpy as np
 
 from .core.boundaries import impose_velocity, mirror_kinematics, mirror_tensor
 from .core.contact import contact_forces
-from .core.damage import (bond_areas, damage_bonds, lattice_area_scale, particle_measures, rows_with, symmetrise,
-                          visibility_bonds)
+from .core.damage import bond_areas, lattice_area_scale, particle_measures, rows_with, symmetrise
 from .core.forces import bond_forces, hourglass_stiffness
 from .core.kinematics import MODEL_PLASTIC_HYDRO, correction, deformation_and_stress
 from .deck.models import Deck
@@ -117,8 +116,8 @@ class Simulation:
         self.update_correction()
         for law in self.damage_laws:  # compile the visibility driver now, not at the first crack
             if law.rule is not None:
-                visibility_bonds(law.first, law.first, law.rule, law.rule_params, s.X, s.offsets, s.neighbours,
-                                 self.damage, np.zeros(s.n_bonds, np.bool_))
+                law.driver.visibility_bonds(law.first, law.first, law.rule_params, s.X, s.offsets, s.neighbours,
+                                            self.damage, np.zeros(s.n_bonds, np.bool_))
         self.apply_constraints()
         self.compute_forces()
         if self.profile is not None:
@@ -196,10 +195,10 @@ class Simulation:
         dJ = self.J - self._J_before
         failures = 0
         for law in self.damage_laws:
-            failures += damage_bonds(law.first, law.last, law.criterion, law.criterion_params, law.needs_initiation,
-                                     law.growth, law.growth_params, law.needs_growth, self.x, s.X, s.volume,
-                                     s.offsets, s.neighbours, self.sigma, s.axes, self.von_mises, self.max_principal,
-                                     dJ, self.bond_area, dt, self.damage, self.damaging, self.bond_state, self.failed)
+            failures += law.driver.damage_bonds(
+                law.first, law.last, law.criterion_params, law.needs_initiation, law.growth_params, law.needs_growth,
+                self.x, s.X, s.volume, s.offsets, s.neighbours, self.sigma, s.axes, self.von_mises, self.max_principal,
+                dJ, self.bond_area, dt, self.damage, self.damaging, self.bond_state, self.failed)
         if not failures:
             return
         if self.first_failure is None:
@@ -208,8 +207,8 @@ class Simulation:
         symmetrise(s.n, s.offsets, s.reverse, self.damage, self.failed)
         for law in self.damage_laws:
             if law.rule is not None:
-                visibility_bonds(law.first, law.last, law.rule, law.rule_params, s.X, s.offsets, s.neighbours,
-                                 self.damage, self.failed)
+                law.driver.visibility_bonds(law.first, law.last, law.rule_params, s.X, s.offsets, s.neighbours,
+                                            self.damage, self.failed)
         symmetrise(s.n, s.offsets, s.reverse, self.damage, self.failed)
         changed = np.zeros(s.n, np.bool_)
         rows_with(s.n, s.offsets, self.failed, changed)

@@ -11,7 +11,8 @@ import math
 import numpy as np
 import pytest
 
-from sphdmg.core.damage import NEEDS, damage_bonds, particle_measures, symmetrise
+from sphdmg.core.damage import NEEDS, particle_measures, symmetrise
+from sphdmg.core.drivers import drivers
 from sphdmg.hookspecs import Q
 from sphdmg.registry import get_registry
 
@@ -330,9 +331,10 @@ def test_chang_chang_in_the_damage_stage_owner_and_symmetrisation():
     damage, damaging, failed = np.zeros(2), np.zeros(2, np.bool_), np.zeros(2, np.bool_)
     state = np.zeros((2, 1))
     nothing = np.zeros(len(NEEDS), np.bool_)
-    count = damage_bonds(0, 2, crit, p_init, needs, grow, p_grow, nothing, X.copy(), X, np.full(2, 1e-9), offsets,
-                         neighbours, sigma, axes, np.zeros(2), np.zeros(2), np.zeros(2), np.zeros(0), 1e-9,
-                         damage, damaging, state, failed)
+    driver = drivers(crit, grow)
+    count = driver.damage_bonds(0, 2, p_init, needs, p_grow, nothing, X.copy(), X, np.full(2, 1e-9), offsets,
+                                neighbours, sigma, axes, np.zeros(2), np.zeros(2), np.zeros(2), np.zeros(0), 1e-9,
+                                damage, damaging, state, failed)
     assert count == 1
     assert damaging.tolist() == [True, False]
     assert damage.tolist() == [1.0, 0.0]

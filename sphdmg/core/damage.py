@@ -1,10 +1,10 @@
-"""The damage stage (DESIGN §4): bond quantities, initiation, growth, visibility.
+"""The damage stage (DESIGN §4): bond quantities and the passes every set of laws
+shares. The drivers that call a body's law kernels (initiation and growth,
+visibility) are in `damage_template.py`, compiled per set of laws by `drivers`.
 
-Runs once per step between the stress update and the forces, for each body that
-has damage laws, with that body's kernels (numba specialises these drivers per
-set of kernels, and caches them). Each particle loop writes only the bonds of
-its own row; a bond and its reverse are made equal afterwards (the larger
-damage wins), so the bond forces stay pairwise antisymmetric.
+Each particle loop writes only the bonds of its own row; a bond and its reverse
+are made equal afterwards (the larger damage wins), so the bond forces stay
+pairwise antisymmetric.
 """
 
 import numpy as np
@@ -135,69 +135,6 @@ def _fill(q, needs, i, j, k, x, X, volume, sigma, axes, von_mises, max_principal
         q[Q.VOLUME_INCREMENT] = 0.5 * (volume[i] * dJ[i] + volume[j] * dJ[j])
     if needs[6]:
         q[Q.AREA] = area[k]
-
-
-@jit(parallel=True, cache=False)
-def damage_bonds(first, last, criterion, p_init, needs_initiation, growth, p_grow, needs_growth,
-                 x, X, volume, offsets, neighbours, sigma, axes, von_mises, max_principal, dJ, area, dt,
-                 damage, damaging, state, failed):
-    """Initiation and growth for the bonds of particles first..last-1; marks in
-    `failed` the bonds that reach damage 1 in this step and returns how many.
-    A bond not yet damaging pays only for what the criterion reads; a damaging
-    one only for what the growth law reads."""
-    growth_only = needs_growth & ~needs_initiation
-    count = 0
-    for i in prange(first, last):
-        q = np.zeros(Q_SIZE)
-        q[Q.DT] = dt
-        for k in range(offsets[i], offsets[i + 1]):
-            if damage[k] >= 1.0:
-                continue
-            j = neighbours[k]
-            if damaging[k]:
-                _fill(q, needs_growth, i, j, k, x, X, volume, sigma, axes, von_mises, max_principal, dJ, area)
-            else:
-                _fill(q, needs_initiation, i, j, k, x, X, volume, sigma, axes, von_mises, max_principal, dJ, area)
-                if criterion(q, p_init) < 1.0:
-                    continue
-                damaging[k] = True
-                _fill(q, growth_only, i, j, k, x, X, volume, sigma, axes, von_mises, max_principal, dJ, area)
-            w = growth(q, p_grow, state[k], damage[k])
-            if w > damage[k]:
-                damage[k] = min(w, 1.0)
-                if damage[k] >= 1.0:
-                    failed[k] = True
-                    count += 1
-    return count
-
-
-@jit(parallel=True, cache=False)
-def visibility_bonds(first, last, rule, params, X, offsets, neighbours, damage, failed):
-    """Lets the rule break more bonds of each particle that has a newly failed bond."""
-    for i in prange(first, last):
-        start, stop = offsets[i], offsets[i + 1]
-        fresh = False
-        for k in range(start, stop):
-            fresh = fresh or failed[k]
-        if not fresh:
-            continue
-        nb = stop - start
-        directions = np.empty((nb, 3))
-        lengths = np.empty(nb)
-        broken = np.empty(nb, np.bool_)
-        out = np.zeros(nb, np.bool_)
-        for a in range(nb):
-            j = neighbours[start + a]
-            d0, d1, d2 = X[j, 0] - X[i, 0], X[j, 1] - X[i, 1], X[j, 2] - X[i, 2]
-            r0 = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
-            directions[a, 0], directions[a, 1], directions[a, 2] = d0 / r0, d1 / r0, d2 / r0
-            lengths[a] = r0
-            broken[a] = damage[start + a] >= 1.0
-        rule(directions, lengths, broken, params, out)
-        for a in range(nb):
-            if out[a] and damage[start + a] < 1.0:
-                damage[start + a] = 1.0
-                failed[start + a] = True
 
 
 @jit(parallel=True)

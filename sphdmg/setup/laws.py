@@ -7,11 +7,13 @@ what this returns.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from types import ModuleType
 from typing import Callable
 
 import numpy as np
 
 from ..core.damage import NEEDS
+from ..core.drivers import drivers
 from ..registry import get_registry
 
 
@@ -28,6 +30,7 @@ class BodyDamage:
     needs_initiation: np.ndarray  # bool per entry of core.damage.NEEDS
     needs_growth: np.ndarray
     state_size: int
+    driver: ModuleType  # damage_bonds and visibility_bonds compiled with these kernels (core.drivers)
 
     def needs(self, quantity: str) -> bool:
         return bool(self.needs_initiation[NEEDS.index(quantity)] or self.needs_growth[NEEDS.index(quantity)])
@@ -53,5 +56,6 @@ def compile_damage(deck, scene) -> list[BodyDamage]:
         out.append(BodyDamage(int(rows[0]), int(rows[-1]) + 1, criterion, np.asarray(p_init, float), grow,
                               np.asarray(p_grow, float), rule, np.asarray(p_rule, float),
                               np.array([q in initiation.needs for q in NEEDS]),
-                              np.array([q in growth.needs for q in NEEDS]), growth.state_size))
+                              np.array([q in growth.needs for q in NEEDS]), growth.state_size,
+                              drivers(criterion, grow, rule)))
     return out

@@ -1,0 +1,106 @@
+"""Damage drivers for one set of laws, compiled once per machine, not per run.
+
+A driver that took a plugin's kernel as an argument would compile in every
+process: numba keys such a specialisation by the kernel's address, which its
+disk cache cannot match. So each set of laws gets its own copy of
+`damage_template.py` whose LAWS line imports that set's kernels, and numba
+caches the copy like any module. The copy is named by a hash of everything it
+compiles from (the template, the core modules it calls, the kernels' source
+files), so an edit anywhere makes a new copy instead of reusing a stale cache.
+
+Kernels that cannot be imported by name (defined inside a function) are set
+on a copy in a per-process folder instead: correct, but compiled every run.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.util
+import inspect
+import os
+import sys
+import tempfile
+from pathlib import Path
+from types import ModuleType
+
+import numba
+
+_HERE = Path(__file__).resolve().parent
+TEMPLATE = _HERE / "damage_template.py"
+_COMPILED_FROM = (TEMPLATE, _HERE / "damage.py", _HERE / "kernel.py", _HERE.parent / "hookspecs.py",
+                  _HERE.parent / "_jit.py")
+_LAWS_LINE = "criterion = growth = rule = None  # LAWS"
+_loaded: dict[str, ModuleType] = {}
+_scratch: Path | None = None
+
+
+def cache_dir() -> Path:
+    """Beside numba's own cache when NUMBA_CACHE_DIR is set (so an empty one is a cold
+    start for both), else ~/.cache/sphdmg/drivers."""
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        return Path(os.environ["NUMBA_CACHE_DIR"]) / "sphdmg_drivers"
+    return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "sphdmg" / "drivers"
+
+
+def _import_path(kernel) -> tuple[str, str] | None:
+    """(module, name) that imports `kernel` back, or None."""
+    func = getattr(kernel, "py_func", None)
+    if func is None:
+        return None
+    module, name = func.__module__, func.__qualname__
+    if "<locals>" in name or getattr(sys.modules.get(module), name, None) is not kernel:
+        return None
+    return module, name
+
+
+def _source_of(kernel) -> bytes:
+    try:
+        return Path(inspect.getsourcefile(kernel.py_func)).read_bytes()
+    except (TypeError, OSError):
+        return repr(kernel).encode()
+
+
+def drivers(criterion, growth, rule=None) -> ModuleType:
+    """The module whose `damage_bonds` and `visibility_bonds` call these kernels."""
+    kernels = {"criterion": criterion, "growth": growth, "rule": rule}
+    paths = {role: _import_path(k) for role, k in kernels.items() if k is not None}
+    importable = all(p is not None for p in paths.values())
+    header = "\n".join(f"from {m} import {n} as {role}" for role, (m, n) in paths.items()) if importable else _LAWS_LINE
+    if importable and rule is None:
+        header += "\nrule = None"
+    source = TEMPLATE.read_text().replace(_LAWS_LINE, header)
+    digest = hashlib.sha1(source.encode())
+    for path in _COMPILED_FROM:
+        digest.update(path.read_bytes())
+    for role, k in kernels.items():
+        digest.update(role.encode() + (_source_of(k) if k is not None else b"-"))
+    digest.update(f"{numba.__version__} {sys.version}".encode())
+    key = digest.hexdigest()[:16]
+    if not importable:  # the same source may then hold other kernels: one copy per set of objects
+        key += "_" + "_".join(f"{id(k):x}" for k in kernels.values())
+    name = f"sphdmg_damage_driver_{key}"
+    if name in _loaded:
+        return _loaded[name]
+    folder = cache_dir() if importable else _scratch_dir()
+    path = folder / f"{name}.py"
+    if not path.exists() or path.read_text() != source:
+        folder.mkdir(parents=True, exist_ok=True)
+        temporary = path.with_suffix(f".{os.getpid()}.tmp")
+        temporary.write_text(source)
+        temporary.replace(path)  # atomic: two processes may generate the same copy
+    spec = importlib.util.spec_from_file_location(name, path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module
+    spec.loader.exec_module(module)
+    if not importable:  # numba reads globals when it compiles, on the first call
+        for role, k in kernels.items():
+            setattr(module, role, k)
+    _loaded[name] = module
+    return module
+
+
+def _scratch_dir() -> Path:
+    global _scratch
+    if _scratch is None:
+        _scratch = Path(tempfile.mkdtemp(prefix="sphdmg-drivers-"))
+    return _scratch
