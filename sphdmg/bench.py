@@ -71,6 +71,90 @@ def damage_cost_deck(cells: int, damage: str) -> dict:
             "output": {"file": "bench.h5"}}
 
 
+def lammps_script(cells: int) -> str:
+    """The throughput scene for LAMMPS smd/tlsph: the same lattice, the same kernel
+    support (2.6 spacings, so the same bonds), Mie-Grueneisen (*EOS_SHOCK) and linear
+    plasticity, Hertz contact between the bodies, a pairwise-strain failure on the
+    target's bonds (its nearest to bond damage), SI units."""
+    slab = max(2, cells // 4)
+    al = "*COMMON 2703 70e9 0.33 0.5 1.0 10 1 *EOS_SHOCK 5240 1.4 1.97 *STRENGTH_LINEAR_PLASTIC 0.29e9 0"
+    return f"""
+dimension 3
+units si
+boundary sm sm sm
+atom_style smd
+atom_modify map array
+comm_modify vel yes
+neigh_modify every 10 delay 0 check yes
+newton off
+lattice sc {SPACING}
+region everything block -3 {cells + 3} -3 {cells + 3} -3 {cells + slab + 6} units lattice
+create_box 2 everything
+region target block -0.1 {cells - 0.9} -0.1 {cells - 0.9} -0.1 {cells - 0.9} units lattice
+region slab block -0.1 {cells - 0.9} -0.1 {cells - 0.9} {cells + 0.4} {cells + slab + 0.4} units lattice
+create_atoms 1 region target
+create_atoms 2 region slab
+group target type 1
+group slab type 2
+group tlsph union target slab
+set group all volume {SPACING ** 3}
+set group all smd/mass/density 2703
+set group all diameter {2.6 * SPACING}
+set group all smd/contact/radius {0.5 * SPACING}
+neighbor {2.6 * SPACING} bin
+velocity slab set 0 0 -300 sum no units box
+pair_style hybrid/overlay smd/tlsph smd/hertz 1.0
+pair_coeff 1 1 smd/tlsph {al} *FAILURE_MAX_PAIRWISE_STRAIN 0.1 *END
+pair_coeff 2 2 smd/tlsph {al} *END
+pair_coeff 1 1 smd/hertz 35e9
+pair_coeff 2 2 smd/hertz 35e9
+pair_coeff 1 2 smd/hertz 35e9
+fix dtfix tlsph smd/adjust_dt 0.3
+fix integration_fix tlsph smd/integrate_tlsph
+compute neighbours all smd/tlsph/num/neighs
+compute bonds all reduce sum c_neighbours
+thermo 100000
+"""
+
+
+def _load_lammps():
+    """The lammps module, or None. The PyPI wheel links libmpi.so.12, which the mpich
+    wheel puts in the environment's lib/ where the loader does not look."""
+    import ctypes
+    import glob
+
+    for library in glob.glob(os.path.join(sys.prefix, "lib", "libmpi.so.[0-9]*")):
+        try:
+            ctypes.CDLL(library, mode=ctypes.RTLD_GLOBAL)
+        except OSError:
+            pass
+        break
+    try:
+        import lammps
+    except ImportError:
+        return None
+    try:
+        lammps.lammps(cmdargs=["-log", "none", "-screen", "none", "-nocite"]).close()
+    except OSError:
+        return None
+    return lammps
+
+
+def _time_lammps(cells: int, steps: int) -> dict:
+    lmp = _load_lammps().lammps(cmdargs=["-log", "none", "-screen", "none", "-nocite"])
+    lmp.commands_string(lammps_script(cells))
+    lmp.command("run 3")
+    particles = int(lmp.get_natoms())
+    bonds = int(lmp.extract_compute("bonds", 0, 0))
+    start = time.perf_counter()
+    lmp.command(f"run {steps}")
+    wall = time.perf_counter() - start
+    lmp.close()
+    return {"particles": particles, "bonds": bonds, "steps": steps, "wall_s": wall,
+            "particle_steps_per_s": particles * steps / wall, "bond_updates_per_s": bonds * steps / wall,
+            "peak_rss_mb": _peak_rss() / 2**20}
+
+
 # ----------------------------------------------------------------- in the child
 
 
@@ -123,17 +207,20 @@ def _child(spec_path: str):
     import numba
 
     numba.set_num_threads(spec["threads"])
-    print(json.dumps(_time_steps(spec["deck"], spec["steps"])))
+    if spec.get("lammps_cells"):
+        print(json.dumps(_time_lammps(spec["lammps_cells"], spec["steps"])))
+    else:
+        print(json.dumps(_time_steps(spec["deck"], spec["steps"])))
 
 
 # ---------------------------------------------------------------- in the parent
 
 
-def _in_child(deck: dict, threads: int, steps: int) -> dict:
+def _in_child(deck: dict | None, threads: int, steps: int, lammps_cells: int = 0) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         spec = Path(tmp, "case.json")
-        spec.write_text(json.dumps({"deck": deck, "threads": threads, "steps": steps}))
-        env = dict(os.environ, NUMBA_NUM_THREADS=str(max(threads, 1)))
+        spec.write_text(json.dumps({"deck": deck, "threads": threads, "steps": steps, "lammps_cells": lammps_cells}))
+        env = dict(os.environ, NUMBA_NUM_THREADS=str(max(threads, 1)), OMP_NUM_THREADS=str(max(threads, 1)))
         out = subprocess.run([sys.executable, "-m", "sphdmg.bench", str(spec)], capture_output=True, text=True,
                              env=env, cwd=tmp)
     if out.returncode != 0:
@@ -154,14 +241,6 @@ def _startup(example: Path) -> dict:
             if out.returncode != 0:
                 raise RuntimeError(f"flyer plate failed:\n{out.stderr[-2000:]}")
     return times
-
-
-def _lammps_available() -> bool:
-    try:
-        import lammps  # noqa: F401
-    except ImportError:
-        return False
-    return True
 
 
 def run_bench(sizes: list[int], threads: list[int], steps: int, only: set[str], output_dir: Path,
@@ -209,11 +288,22 @@ def run_bench(sizes: list[int], threads: list[int], steps: int, only: set[str], 
             say("startup: examples/flyer_plate_1d.json not found (run from a source checkout); skipped")
 
     if "lammps" in only:
-        if _lammps_available():
-            say("lammps: the side-by-side LAMMPS smd/tlsph case is not written yet; skipped")
-        else:
-            say("lammps: the 'lammps' module is not installed (pip install '.[bench]'); skipped")
         results["lammps"] = None
+        if _load_lammps() is None:
+            say("lammps: the 'lammps' module is not installed or does not load (pip install '.[bench]'); skipped")
+        else:
+            rows = []
+            ours = {(r["cells"], r["threads"]): r for r in results.get("throughput", [])}
+            for cells in sizes:
+                r = _in_child(None, 1, steps, lammps_cells=cells)
+                r.update(cells=cells, threads=1)
+                rows.append(r)
+                mine = ours.get((cells, 1))
+                ratio = f"; sphdmg / LAMMPS = {mine['particle_steps_per_s'] / r['particle_steps_per_s']:.2f}" if mine else ""
+                say(f"LAMMPS smd/tlsph {cells}^3, 1 core: {r['particles']} particles, "
+                    f"{r['bonds'] / r['particles']:.1f} bonds each, {r['particle_steps_per_s']:.3e} particle-steps/s"
+                    + ratio)
+            results["lammps"] = rows
 
     output_dir.mkdir(parents=True, exist_ok=True)
     path = output_dir / "bench.json"
