@@ -108,8 +108,9 @@ class Simulation:
             self.von_mises = np.zeros(nt)
             self.max_principal = np.zeros(nt)
             self._J_before = np.ones(nt)
-        # bond areas are kept only for laws that read them, and follow L^-1
-        self.bond_area = np.zeros(s.n_bonds if any(law.needs("area") for law in self.damage_laws) else 0)
+        # bond areas are kept only for laws that read them, and follow L^-1; float32 is
+        # ample for an area and halves the array (memory per particle, DESIGN §7)
+        self.bond_area = np.zeros(s.n_bonds if any(law.needs("area") for law in self.damage_laws) else 0, np.float32)
         self._area_scale = lattice_area_scale(s.dim, deck.kernel.h_factor)
         self.stage_calls = {"damage": 0}
         self.first_failure: float | None = None  # time the first bond reached damage 1

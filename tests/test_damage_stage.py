@@ -39,8 +39,8 @@ def test_void_opening_is_the_same_length_in_1d_2d_and_3d():
     """dV / Q.AREA for the same volumetric strain is the same opening whatever the
     dimension, so Cochran-Banner's w_crit is one number for 1D and 3D decks."""
     one = _axis_bond_opening_length(1)
-    assert _axis_bond_opening_length(2) == pytest.approx(one, rel=1e-9)
-    assert _axis_bond_opening_length(3) == pytest.approx(one, rel=1e-9)
+    assert _axis_bond_opening_length(2) == pytest.approx(one, rel=1e-6)  # areas are float32
+    assert _axis_bond_opening_length(3) == pytest.approx(one, rel=1e-6)
 
 
 def test_lattice_factor_is_one_in_1d_and_counts_bonds_in_3d():

@@ -102,6 +102,13 @@ def bond_areas(X, volume, offsets, neighbours, h, dim, area_scale, Linv, rows, a
 
 
 @jit(inline=True)
+def _normal_stress(s, n0, n1, n2):
+    """n . s . n"""
+    return (n0 * (s[0, 0] * n0 + s[0, 1] * n1 + s[0, 2] * n2) + n1 * (s[1, 0] * n0 + s[1, 1] * n1 + s[1, 2] * n2)
+            + n2 * (s[2, 0] * n0 + s[2, 1] * n1 + s[2, 2] * n2))
+
+
+@jit(inline=True)
 def _fill(q, needs, i, j, k, x, X, volume, sigma, axes, von_mises, max_principal, dJ, area):
     """The slots of q that `needs` asks for, for bond k = (i, j)."""
     d0, d1, d2 = X[j, 0] - X[i, 0], X[j, 1] - X[i, 1], X[j, 2] - X[i, 2]
@@ -111,12 +118,7 @@ def _fill(q, needs, i, j, k, x, X, volume, sigma, axes, von_mises, max_principal
         r = np.sqrt(x0 * x0 + x1 * x1 + x2 * x2)
         if needs[0]:
             n0, n1, n2 = x0 / r, x1 / r, x2 / r
-            t = 0.0
-            for p in (i, j):
-                s = sigma[p]
-                t += (n0 * (s[0, 0] * n0 + s[0, 1] * n1 + s[0, 2] * n2)
-                      + n1 * (s[1, 0] * n0 + s[1, 1] * n1 + s[1, 2] * n2)
-                      + n2 * (s[2, 0] * n0 + s[2, 1] * n1 + s[2, 2] * n2))
+            t = _normal_stress(sigma[i], n0, n1, n2) + _normal_stress(sigma[j], n0, n1, n2)
             q[Q.TRACTION] = 0.5 * t
         if needs[7]:
             q[Q.STRETCH] = r / r0 - 1.0

@@ -50,7 +50,7 @@ class Scene:
     density: np.ndarray  # (n_total,) reference density
     hourglass_modulus: np.ndarray  # (n_total,)
     offsets: np.ndarray  # (n + 1,) CSR over real particles
-    neighbours: np.ndarray  # (n_bonds,) int64, may point at ghosts
+    neighbours: np.ndarray  # (n_bonds,) int32, may point at ghosts
     reverse: np.ndarray  # (n_bonds,) index of bond ji for bond ij, -1 when j is a ghost
     ghost_source: np.ndarray  # (n_ghost,) real particle each ghost mirrors
     ghost_R: np.ndarray  # (n_ghost, 3, 3)
@@ -257,15 +257,15 @@ def _bonds(X, h, body_id, n):
     rows, cols = rows[order], cols[order]
     offsets = np.zeros(n + 1, np.int64)
     np.add.at(offsets, rows + 1, 1)
-    return np.cumsum(offsets), cols.astype(np.int64)
+    return np.cumsum(offsets), cols.astype(np.int32)  # int32: half the memory of the largest array
 
 
 def _reverse(offsets, neighbours, n):
     rows = np.repeat(np.arange(n), np.diff(offsets))
-    key = rows * (neighbours.max(initial=0) + 1 + n) + neighbours  # bonds are sorted by (row, column)
-    reverse = np.full(len(neighbours), -1, np.int64)
+    key = rows * (int(neighbours.max(initial=0)) + 1 + n) + neighbours  # bonds are sorted by (row, column)
+    reverse = np.full(len(neighbours), -1, np.int32)
     real = neighbours < n
-    flipped = neighbours[real] * (neighbours.max(initial=0) + 1 + n) + rows[real]
+    flipped = neighbours[real].astype(np.int64) * (int(neighbours.max(initial=0)) + 1 + n) + rows[real]
     reverse[real] = np.searchsorted(key, flipped)
     return reverse
 
