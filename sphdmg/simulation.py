@@ -105,8 +105,9 @@ class Simulation:
             self.bond_state = np.zeros((s.n_bonds, size))
             self.damaging = np.zeros(s.n_bonds, np.bool_)
             self.failed = np.zeros(s.n_bonds, np.bool_)
-            self.von_mises = np.zeros(nt)
-            self.max_principal = np.zeros(nt)
+            measures = any(law.needs("von_mises") or law.needs("max_principal") for law in self.damage_laws)
+            self.von_mises = np.zeros(nt if measures else 0)
+            self.max_principal = np.zeros(nt if measures else 0)
             self._J_before = np.ones(nt)
         # bond areas are kept only for laws that read them, and follow L^-1; float32 is
         # ample for an area and halves the array (memory per particle, DESIGN §7)

@@ -11,7 +11,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from ..deck import models as m
 from ..deck.load import DeckError
@@ -19,6 +18,7 @@ from ..core.kinematics import MODEL_ELASTIC, MODEL_PLASTIC_HYDRO
 from ..materials import plastic_hydro
 from ..materials.elastic import isotropic_stiffness, orthotropic_stiffness
 from . import geometry as geo
+from .neighbours import reference_bonds, reverse_bonds
 
 SPRING_SAFETY = 0.5  # fraction of 2 / omega of a penalty spring taken as its time-step bound
 
@@ -170,8 +170,8 @@ def build_scene(deck: m.Deck) -> Scene:
         material = np.concatenate([material, material[ghost_source]])
         axes = np.concatenate([axes, np.einsum("gab,gcb->gca", ghost_R, axes[ghost_source])])
 
-    offsets, neighbours = _bonds(X, h, body_id, n)
-    reverse = _reverse(offsets, neighbours, n)
+    offsets, neighbours = reference_bonds(X, h, body_id, n)
+    reverse = reverse_bonds(offsets, neighbours, n)
 
     stiffness = np.array([d[0] for d in mat_data])
     materials = [deck.materials[k] for k in material_names]
@@ -236,38 +236,6 @@ def _ghosts(deck: m.Deck, X, h, body_id):
         return np.zeros(0, np.int64), np.zeros((0, 3, 3)), np.zeros((0, 3))
     return np.array(src[n:], np.int64), np.array(Rs[n:]), np.array(ts[n:])
 
-
-def _bonds(X, h, body_id, n):
-    """Reference neighbours within 2h, same body only, as CSR rows of the real particles."""
-    rows, cols = [], []
-    for b in np.unique(body_id):
-        members = np.nonzero(body_id == b)[0]
-        tree = cKDTree(X[members])
-        radius = 2.0 * h[members[0]] * (1.0 - 1e-12)
-        real = members[members < n]
-        lists = tree.query_ball_point(X[real], radius)
-        for i, nb in zip(real, lists):
-            js = members[np.array(nb, np.int64)]
-            js = np.sort(js[js != i])
-            rows.append(np.full(len(js), i))
-            cols.append(js)
-    rows = np.concatenate(rows)
-    cols = np.concatenate(cols)
-    order = np.lexsort((cols, rows))
-    rows, cols = rows[order], cols[order]
-    offsets = np.zeros(n + 1, np.int64)
-    np.add.at(offsets, rows + 1, 1)
-    return np.cumsum(offsets), cols.astype(np.int32)  # int32: half the memory of the largest array
-
-
-def _reverse(offsets, neighbours, n):
-    rows = np.repeat(np.arange(n), np.diff(offsets))
-    key = rows * (int(neighbours.max(initial=0)) + 1 + n) + neighbours  # bonds are sorted by (row, column)
-    reverse = np.full(len(neighbours), -1, np.int32)
-    real = neighbours < n
-    flipped = neighbours[real].astype(np.int64) * (int(neighbours.max(initial=0)) + 1 + n) + rows[real]
-    reverse[real] = np.searchsorted(key, flipped)
-    return reverse
 
 
 def _region_members(region: m.Region, X, dim):

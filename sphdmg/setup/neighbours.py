@@ -1,0 +1,137 @@
+"""Reference bonds: every pair of particles of one body closer than 2h, as CSR rows.
+
+A cell list in two jitted passes (count, then fill), so that a scene of 10^6
+particles and 10^8 bonds needs no more memory than the bond array itself
+(a k-d tree's per-row Python lists took more than the whole solver state).
+"""
+
+import numpy as np
+from numba import prange
+
+from .._jit import jit
+
+
+@jit
+def _cell_of(x, lo, cell, dims):
+    c = 0
+    for a in range(3):
+        k = min(max(int((x[a] - lo[a]) / cell), 0), dims[a] - 1)
+        c = c * dims[a] + k
+    return c
+
+
+@jit(parallel=True)
+def _count(X, radius, body, n, lo, cell, dims, start, order, counts):
+    for i in prange(n):
+        ci = np.empty(3, np.int64)
+        rest = _cell_of(X[i], lo, cell, dims)
+        for a in range(2, -1, -1):
+            ci[a] = rest % dims[a]
+            rest //= dims[a]
+        r2 = radius[i] * radius[i]
+        found = 0
+        for o0 in range(-1, 2):
+            c0 = ci[0] + o0
+            if c0 < 0 or c0 >= dims[0]:
+                continue
+            for o1 in range(-1, 2):
+                c1 = ci[1] + o1
+                if c1 < 0 or c1 >= dims[1]:
+                    continue
+                for o2 in range(-1, 2):
+                    c2 = ci[2] + o2
+                    if c2 < 0 or c2 >= dims[2]:
+                        continue
+                    c = (c0 * dims[1] + c1) * dims[2] + c2
+                    for p in range(start[c], start[c + 1]):
+                        j = order[p]
+                        if j == i or body[j] != body[i]:
+                            continue
+                        d0, d1, d2 = X[j, 0] - X[i, 0], X[j, 1] - X[i, 1], X[j, 2] - X[i, 2]
+                        if d0 * d0 + d1 * d1 + d2 * d2 < r2:
+                            found += 1
+        counts[i] = found
+
+
+@jit(parallel=True)
+def _fill(X, radius, body, n, lo, cell, dims, start, order, offsets, neighbours):
+    for i in prange(n):
+        ci = np.empty(3, np.int64)
+        rest = _cell_of(X[i], lo, cell, dims)
+        for a in range(2, -1, -1):
+            ci[a] = rest % dims[a]
+            rest //= dims[a]
+        r2 = radius[i] * radius[i]
+        k = offsets[i]
+        for o0 in range(-1, 2):
+            c0 = ci[0] + o0
+            if c0 < 0 or c0 >= dims[0]:
+                continue
+            for o1 in range(-1, 2):
+                c1 = ci[1] + o1
+                if c1 < 0 or c1 >= dims[1]:
+                    continue
+                for o2 in range(-1, 2):
+                    c2 = ci[2] + o2
+                    if c2 < 0 or c2 >= dims[2]:
+                        continue
+                    c = (c0 * dims[1] + c1) * dims[2] + c2
+                    for p in range(start[c], start[c + 1]):
+                        j = order[p]
+                        if j == i or body[j] != body[i]:
+                            continue
+                        d0, d1, d2 = X[j, 0] - X[i, 0], X[j, 1] - X[i, 1], X[j, 2] - X[i, 2]
+                        if d0 * d0 + d1 * d1 + d2 * d2 < r2:
+                            neighbours[k] = j
+                            k += 1
+        neighbours[offsets[i]:k].sort()  # rows sorted by neighbour: reverse bonds and contact search bisect them
+
+
+def reference_bonds(X: np.ndarray, h: np.ndarray, body: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """(offsets, neighbours) of the real particles 0..n-1 (neighbours may be ghosts)."""
+    radius = 2.0 * h * (1.0 - 1e-12)
+    cell = float(radius.max())
+    lo = X.min(axis=0)
+    dims = np.maximum(((X.max(axis=0) - lo) / cell).astype(np.int64) + 1, 1)
+    while np.prod(dims) > 8 * len(X) + 64:  # bodies far apart: coarser cells are still correct
+        cell *= 2.0
+        dims = np.maximum(((X.max(axis=0) - lo) / cell).astype(np.int64) + 1, 1)
+    cells = (np.minimum(((X - lo) / cell).astype(np.int64), dims - 1) * np.array([dims[1] * dims[2], dims[2], 1])).sum(1)
+    order = np.argsort(cells, kind="stable")
+    start = np.zeros(int(np.prod(dims)) + 1, np.int64)
+    np.add.at(start, cells + 1, 1)
+    start = np.cumsum(start)
+    counts = np.zeros(n, np.int64)
+    X = np.ascontiguousarray(X, dtype=np.float64)
+    body = np.ascontiguousarray(body)
+    _count(X, radius, body, n, lo, cell, dims, start, order, counts)
+    offsets = np.zeros(n + 1, np.int64)
+    np.cumsum(counts, out=offsets[1:])
+    neighbours = np.empty(offsets[-1], np.int32)
+    _fill(X, radius, body, n, lo, cell, dims, start, order, offsets, neighbours)
+    return offsets, neighbours
+
+
+@jit(parallel=True)
+def _reverse_rows(offsets, neighbours, n, reverse):
+    for i in prange(n):
+        for k in range(offsets[i], offsets[i + 1]):
+            j = neighbours[k]
+            if j >= n:
+                reverse[k] = -1  # a ghost has no row
+                continue
+            lo, hi = offsets[j], offsets[j + 1]
+            while lo < hi:  # rows are sorted: bisect row j for i
+                mid = (lo + hi) // 2
+                if neighbours[mid] < i:
+                    lo = mid + 1
+                else:
+                    hi = mid
+            reverse[k] = lo
+
+
+def reverse_bonds(offsets: np.ndarray, neighbours: np.ndarray, n: int) -> np.ndarray:
+    """For bond ij the index of bond ji, -1 where j is a ghost."""
+    reverse = np.empty(len(neighbours), np.int32)
+    _reverse_rows(offsets, neighbours, n, reverse)
+    return reverse
