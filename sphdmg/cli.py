@@ -36,7 +36,7 @@ def _parser() -> argparse.ArgumentParser:
                    help="override a deck field, e.g. --set time.end='2 us' (repeatable)")
     r.add_argument("--restart", metavar="OUT.h5", help="go on from the checkpoint (last snapshot) of an earlier run")
     r.add_argument("--plot", action="store_true", help="also write a PNG of the gauge histories beside the output")
-    r.add_argument("--threads", type=int, help="numba threads (default: all cores)")
+    r.add_argument("--threads", type=int, help="numba threads (default: all cores; one for scenes under 20 000 bonds)")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.add_argument("--profile", action="store_true", help="time each stage of the step and print the shares")
 
@@ -89,14 +89,10 @@ def _cmd_run(args) -> int:
 
     # a restart appends to the file it starts from, unless -o names another
     deck = load_deck(args.deck, args.set, output=args.output or args.restart)
-    if args.threads:
-        import numba
-
-        numba.set_num_threads(max(1, min(args.threads, numba.config.NUMBA_NUM_THREADS)))
     if args.restart and not Path(args.restart).is_file():
         return _fail(f"error: --restart: no such file '{args.restart}'", EXIT_INVALID)
     try:
-        result = run(deck, progress=not args.quiet, restart=args.restart, profile=args.profile)
+        result = run(deck, progress=not args.quiet, restart=args.restart, profile=args.profile, threads=args.threads)
     except RestartError as exc:
         return _fail(f"error: {exc}", EXIT_INVALID)
     except RunError as exc:
