@@ -14,7 +14,8 @@ from pathlib import Path
 from . import __version__
 
 EXIT_OK, EXIT_FAILED, EXIT_INVALID = 0, 1, 2
-_BENCH_CASES = ("throughput", "damage_cost", "startup", "lammps")
+_BENCH_CASES = ("throughput", "damage_cost", "startup", "lammps", "accuracy")
+_BENCH_PROBLEMS = ("elastic_impact", "flyer_plate", "oscillating_plate")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -55,8 +56,11 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument("--sizes", default="30", help="target cells per edge of the throughput block, e.g. 30,50,80")
     b.add_argument("--threads", default="1,2", help="thread counts to time, e.g. 1,2")
     b.add_argument("--steps", type=int, default=20, help="timed steps per case (after 3 untimed ones)")
+    b.add_argument("--repeat", type=int, default=1, help="runs per speed case; the median is reported")
     b.add_argument("--only", default=",".join(_BENCH_CASES), help=f"cases to run, of {','.join(_BENCH_CASES)}")
-    b.add_argument("-o", "--output-dir", default=".", help="where bench.json goes (default: here)")
+    b.add_argument("--problems", default=",".join(_BENCH_PROBLEMS),
+                   help=f"reference problems of the accuracy case, of {','.join(_BENCH_PROBLEMS)}")
+    b.add_argument("-o", "--output-dir", default=".", help="where bench.json and the PNG go (default: here)")
 
     pl = sub.add_parser("plot", help="PNG of the gauge histories of an output file")
     pl.add_argument("h5")
@@ -173,9 +177,15 @@ def _cmd_bench(args) -> int:
     if unknown or not only:
         return _fail(f"error: --only: unknown case(s) {', '.join(sorted(unknown)) or '(none given)'}; "
                      f"expected some of {', '.join(_BENCH_CASES)}", EXIT_INVALID)
-    if args.steps < 1:
-        return _fail(f"error: --steps: expected a positive integer, got {args.steps}", EXIT_INVALID)
-    run_bench(sizes, threads, args.steps, only, Path(args.output_dir))
+    if args.steps < 1 or args.repeat < 1:
+        bad = "--steps" if args.steps < 1 else "--repeat"
+        return _fail(f"error: {bad}: expected a positive integer, got {getattr(args, bad[2:])}", EXIT_INVALID)
+    problems = tuple(p.strip() for p in args.problems.split(",") if p.strip())
+    unknown = set(problems) - set(_BENCH_PROBLEMS)
+    if unknown or not problems:
+        return _fail(f"error: --problems: unknown problem(s) {', '.join(sorted(unknown)) or '(none given)'}; "
+                     f"expected some of {', '.join(_BENCH_PROBLEMS)}", EXIT_INVALID)
+    run_bench(sizes, threads, args.steps, only, Path(args.output_dir), problems, args.repeat)
     return EXIT_OK
 
 

@@ -34,4 +34,21 @@ def test_bench_bad_options_exit_2(tmp_path):
     out = _bench(tmp_path, "--only", "speed")
     assert out.returncode == 2
     assert out.stderr.strip() == ("error: --only: unknown case(s) speed; expected some of throughput, damage_cost, "
-                                  "startup, lammps")
+                                  "startup, lammps, accuracy")
+    out = _bench(tmp_path, "--problems", "taylor")
+    assert out.returncode == 2
+    assert out.stderr.strip() == ("error: --problems: unknown problem(s) taylor; expected some of elastic_impact, "
+                                  "flyer_plate, oscillating_plate")
+
+
+def test_front_check_marks_a_default_beaten_in_both_error_and_time():
+    from sphdmg.bench.accuracy import Point, front_check
+
+    points = [Point("p", "coarse", "default", 0.10, 1.0), Point("p", "coarse", "other", 0.08, 0.9),
+              Point("p", "fine", "default", 0.05, 2.0), Point("p", "fine", "other", 0.06, 1.5),
+              Point("p", "finest", "other", 0.03, 4.0)]
+    checks = front_check(points)
+    assert checks["p coarse"]["on_front"] is False
+    assert checks["p coarse"]["excess"] == pytest.approx(0.10 / 0.08 - 1)
+    assert checks["p fine"]["on_front"] is True  # the faster run is less accurate, the more accurate one slower
+    assert checks["p fine"]["excess"] == pytest.approx(0.0)

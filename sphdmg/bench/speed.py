@@ -1,8 +1,8 @@
-"""`sphdmg bench`: how fast, for what it costs, measured the same way every time.
+"""Speed cases of `sphdmg bench`: throughput, damage-stage cost, start-up, LAMMPS.
 
 Each case runs in a fresh interpreter (``python -m sphdmg.bench CASE.json``) so
 that its thread count is its own and its peak memory is not inflated by the
-cases before it. The parent prints a table and writes ``bench.json``.
+cases before it.
 
 Cases:
 - ``throughput``: a 3D elastic-plastic Al block with Cochran-Banner bonds, hit
@@ -202,7 +202,7 @@ def _time_steps(deck_data: dict, steps: int) -> dict:
             "damaging_bonds": int(sim.damaging.sum()) if sim.damage_laws else 0}
 
 
-def _child(spec_path: str):
+def child(spec_path: str):
     spec = json.loads(Path(spec_path).read_text())
     import numba
 
@@ -214,6 +214,15 @@ def _child(spec_path: str):
 
 
 # ---------------------------------------------------------------- in the parent
+
+
+def _median_of(repeat: int, *args, **kwargs) -> dict:
+    """The run with the median wall time of `repeat` runs of one case, with all
+    the wall times it was picked from."""
+    runs = sorted((_in_child(*args, **kwargs) for _ in range(repeat)), key=lambda r: r["wall_s"])
+    median = dict(runs[len(runs) // 2])
+    median["wall_s_runs"] = [r["wall_s"] for r in runs]
+    return median
 
 
 def _in_child(deck: dict | None, threads: int, steps: int, lammps_cells: int = 0) -> dict:
@@ -228,25 +237,30 @@ def _in_child(deck: dict | None, threads: int, steps: int, lammps_cells: int = 0
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-def _startup(example: Path) -> dict:
-    """Wall time of `sphdmg run` on the 1D flyer plate, cold then warm numba cache."""
-    times = {}
-    with tempfile.TemporaryDirectory() as tmp:
-        env = dict(os.environ, NUMBA_CACHE_DIR=str(Path(tmp, "numba-cache")))
-        for label in ("cold", "warm"):
-            start = time.perf_counter()
-            out = subprocess.run([sys.executable, "-m", "sphdmg", "run", str(example), "-o", str(Path(tmp, "f.h5")),
-                                  "--quiet"], capture_output=True, text=True, env=env)
-            times[f"{label}_s"] = time.perf_counter() - start
-            if out.returncode != 0:
-                raise RuntimeError(f"flyer plate failed:\n{out.stderr[-2000:]}")
-    return times
+def _startup(example: Path, repeat: int) -> dict:
+    """Wall time of `sphdmg run` on the 1D flyer plate with an empty numba cache
+    (cold) and then with the cache it left (warm); medians of `repeat` each."""
+    def once(env, tmp):
+        start = time.perf_counter()
+        out = subprocess.run([sys.executable, "-m", "sphdmg", "run", str(example), "-o", str(Path(tmp, "f.h5")),
+                              "--quiet"], capture_output=True, text=True, env=env)
+        if out.returncode != 0:
+            raise RuntimeError(f"flyer plate failed:\n{out.stderr[-2000:]}")
+        return time.perf_counter() - start
+
+    cold, warm = [], []
+    for _ in range(repeat):
+        with tempfile.TemporaryDirectory() as tmp:
+            env = dict(os.environ, NUMBA_CACHE_DIR=str(Path(tmp, "numba-cache")))
+            cold.append(once(env, tmp))
+            warm.append(once(env, tmp))
+    return {"cold_s": float(sorted(cold)[len(cold) // 2]), "warm_s": float(sorted(warm)[len(warm) // 2]),
+            "cold_runs": cold, "warm_runs": warm}
 
 
-def run_bench(sizes: list[int], threads: list[int], steps: int, only: set[str], output_dir: Path,
-              stream=sys.stdout) -> dict:
-    results: dict = {"machine": {"cpus": os.cpu_count(), "python": sys.version.split()[0]}}
-    say = lambda text: print(text, file=stream, flush=True)  # noqa: E731
+def run_speed(sizes: list[int], threads: list[int], steps: int, only: set[str], say, repeat: int = 1) -> dict:
+    """The speed cases named in `only`, each the median of `repeat` runs; `say` prints a line."""
+    results: dict = {}
 
     if "throughput" in only:
         rows = []
@@ -254,7 +268,7 @@ def run_bench(sizes: list[int], threads: list[int], steps: int, only: set[str], 
             f"{'bond-updates/s':>15} {'B/particle':>10} {'peak RSS':>9}  largest stages")
         for cells in sizes:
             for t in threads:
-                r = _in_child(throughput_deck(cells), t, steps)
+                r = _median_of(repeat, throughput_deck(cells), t, steps)
                 r.update(cells=cells, threads=t)
                 rows.append(r)
                 top = ", ".join(f"{k} {100 * v:.0f} %" for k, v in list(r["stage_share"].items())[:3])
@@ -270,7 +284,7 @@ def run_bench(sizes: list[int], threads: list[int], steps: int, only: set[str], 
         cells = min(sizes + [20])
         rows = {}
         for damage in ("all", "never", "none"):
-            r = _in_child(damage_cost_deck(cells, damage), threads[-1], steps)
+            r = _median_of(repeat, damage_cost_deck(cells, damage), threads[-1], steps)
             rows[damage] = r
             say(f"damage cost, {damage:>5} bonds damaging: {1e3 * r['wall_s'] / steps:7.2f} ms/step, damage stage "
                 f"{100 * r['stage_share'].get('damage', 0.0):4.1f} % of the step")
@@ -281,7 +295,7 @@ def run_bench(sizes: list[int], threads: list[int], steps: int, only: set[str], 
     if "startup" in only:
         example = Path(__file__).resolve().parents[1] / "examples" / "flyer_plate_1d.json"
         if example.is_file():
-            results["startup"] = _startup(example)
+            results["startup"] = _startup(example, repeat)
             say(f"1D flyer plate end to end: cold {results['startup']['cold_s']:.1f} s, "
                 f"warm {results['startup']['warm_s']:.1f} s")
         else:
@@ -295,7 +309,7 @@ def run_bench(sizes: list[int], threads: list[int], steps: int, only: set[str], 
             rows = []
             ours = {(r["cells"], r["threads"]): r for r in results.get("throughput", [])}
             for cells in sizes:
-                r = _in_child(None, 1, steps, lammps_cells=cells)
+                r = _median_of(repeat, None, 1, steps, lammps_cells=cells)
                 r.update(cells=cells, threads=1)
                 rows.append(r)
                 mine = ours.get((cells, 1))
@@ -303,14 +317,6 @@ def run_bench(sizes: list[int], threads: list[int], steps: int, only: set[str], 
                 say(f"LAMMPS smd/tlsph {cells}^3, 1 core: {r['particles']} particles, "
                     f"{r['bonds'] / r['particles']:.1f} bonds each, {r['particle_steps_per_s']:.3e} particle-steps/s"
                     + ratio)
-            results["lammps"] = rows
-
-    output_dir.mkdir(parents=True, exist_ok=True)
-    path = output_dir / "bench.json"
-    path.write_text(json.dumps(results, indent=2))
-    say(f"wrote {path}")
+                results["lammps"] = rows
     return results
 
-
-if __name__ == "__main__":
-    _child(sys.argv[1])
