@@ -180,8 +180,8 @@ def _array_bytes(*objects) -> int:
 
 
 def _time_steps(deck_data: dict, steps: int) -> dict:
-    from .deck.load import parse_deck
-    from .simulation import Simulation
+    from ..deck.load import parse_deck
+    from ..simulation import Simulation
 
     deck = parse_deck(deck_data)
     sim = Simulation(deck, profile=True)
@@ -293,7 +293,7 @@ def run_speed(sizes: list[int], threads: list[int], steps: int, only: set[str], 
         results["damage_cost"] = rows
 
     if "startup" in only:
-        example = Path(__file__).resolve().parents[1] / "examples" / "flyer_plate_1d.json"
+        example = Path(__file__).resolve().parents[2] / "examples" / "flyer_plate_1d.json"
         if example.is_file():
             results["startup"] = _startup(example, repeat)
             say(f"1D flyer plate end to end: cold {results['startup']['cold_s']:.1f} s, "
