@@ -21,7 +21,12 @@ from pathlib import Path
 
 import numpy as np
 
-EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
+def examples_dir() -> Path | None:
+    """The example decks: ./examples when run from a checkout, else the source tree's."""
+    for candidate in (Path.cwd() / "examples", Path(__file__).resolve().parents[2] / "examples"):
+        if (candidate / "flyer_plate_1d.json").is_file():
+            return candidate
+    return None
 
 
 @dataclass
@@ -74,7 +79,7 @@ def _load(problem: str, overrides: list[str]):
 
     name = {"elastic_impact": "elastic_bar_impact_1d.json", "flyer_plate": "flyer_plate_1d.json",
             "oscillating_plate": "oscillating_plate_2d.json"}[problem]
-    data = read_deck_data(EXAMPLES / name)
+    data = read_deck_data(examples_dir() / name)
     if problem == "flyer_plate":
         del data["bodies"]["target"]["damage"]  # the reference has no spall
     data = apply_overrides(data, overrides)
@@ -169,7 +174,10 @@ def plot(points: list[Point], path: Path) -> Path:
     return path
 
 
-def run_accuracy(problems: list[str], say, output_dir: Path) -> dict:
+def run_accuracy(problems: list[str], say, output_dir: Path) -> dict | None:
+    if examples_dir() is None:
+        say("accuracy: needs the examples/ folder of a source checkout (run from one); skipped")
+        return None
     points = []
     say(f"{'problem':<18} {'resolution':<14} {'option':<18} {'error':>9} {'wall s':>8}")
     for problem in problems:

@@ -293,8 +293,11 @@ def run_speed(sizes: list[int], threads: list[int], steps: int, only: set[str], 
         results["damage_cost"] = rows
 
     if "startup" in only:
-        example = Path(__file__).resolve().parents[2] / "examples" / "flyer_plate_1d.json"
-        if example.is_file():
+        from .accuracy import examples_dir
+
+        folder = examples_dir()
+        example = folder / "flyer_plate_1d.json" if folder else None
+        if example is not None:
             results["startup"] = _startup(example, repeat)
             say(f"1D flyer plate end to end: cold {results['startup']['cold_s']:.1f} s, "
                 f"warm {results['startup']['warm_s']:.1f} s")
