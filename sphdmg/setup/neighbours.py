@@ -21,7 +21,9 @@ def _cell_of(x, lo, cell, dims):
 
 
 @jit(parallel=True)
-def _count(X, radius, body, n, lo, cell, dims, start, order, counts):
+def _scan(X, radius, body, n, lo, cell, dims, start, order, fill, offsets, neighbours, counts):
+    """For each real particle, its neighbours of the same body within its radius:
+    counted into `counts`, or (fill=True) written into its row of `neighbours`."""
     for i in prange(n):
         ci = np.empty(3, np.int64)
         rest = _cell_of(X[i], lo, cell, dims)
@@ -29,7 +31,7 @@ def _count(X, radius, body, n, lo, cell, dims, start, order, counts):
             ci[a] = rest % dims[a]
             rest //= dims[a]
         r2 = radius[i] * radius[i]
-        found = 0
+        k = offsets[i] if fill else 0
         for o0 in range(-1, 2):
             c0 = ci[0] + o0
             if c0 < 0 or c0 >= dims[0]:
@@ -49,42 +51,13 @@ def _count(X, radius, body, n, lo, cell, dims, start, order, counts):
                             continue
                         d0, d1, d2 = X[j, 0] - X[i, 0], X[j, 1] - X[i, 1], X[j, 2] - X[i, 2]
                         if d0 * d0 + d1 * d1 + d2 * d2 < r2:
-                            found += 1
-        counts[i] = found
-
-
-@jit(parallel=True)
-def _fill(X, radius, body, n, lo, cell, dims, start, order, offsets, neighbours):
-    for i in prange(n):
-        ci = np.empty(3, np.int64)
-        rest = _cell_of(X[i], lo, cell, dims)
-        for a in range(2, -1, -1):
-            ci[a] = rest % dims[a]
-            rest //= dims[a]
-        r2 = radius[i] * radius[i]
-        k = offsets[i]
-        for o0 in range(-1, 2):
-            c0 = ci[0] + o0
-            if c0 < 0 or c0 >= dims[0]:
-                continue
-            for o1 in range(-1, 2):
-                c1 = ci[1] + o1
-                if c1 < 0 or c1 >= dims[1]:
-                    continue
-                for o2 in range(-1, 2):
-                    c2 = ci[2] + o2
-                    if c2 < 0 or c2 >= dims[2]:
-                        continue
-                    c = (c0 * dims[1] + c1) * dims[2] + c2
-                    for p in range(start[c], start[c + 1]):
-                        j = order[p]
-                        if j == i or body[j] != body[i]:
-                            continue
-                        d0, d1, d2 = X[j, 0] - X[i, 0], X[j, 1] - X[i, 1], X[j, 2] - X[i, 2]
-                        if d0 * d0 + d1 * d1 + d2 * d2 < r2:
-                            neighbours[k] = j
+                            if fill:
+                                neighbours[k] = j
                             k += 1
-        neighbours[offsets[i]:k].sort()  # rows sorted by neighbour: reverse bonds and contact search bisect them
+        if fill:
+            neighbours[offsets[i]:k].sort()  # sorted rows: reverse bonds and the contact search bisect them
+        else:
+            counts[i] = k
 
 
 def reference_bonds(X: np.ndarray, h: np.ndarray, body: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -104,11 +77,11 @@ def reference_bonds(X: np.ndarray, h: np.ndarray, body: np.ndarray, n: int) -> t
     counts = np.zeros(n, np.int64)
     X = np.ascontiguousarray(X, dtype=np.float64)
     body = np.ascontiguousarray(body)
-    _count(X, radius, body, n, lo, cell, dims, start, order, counts)
     offsets = np.zeros(n + 1, np.int64)
+    _scan(X, radius, body, n, lo, cell, dims, start, order, False, offsets, np.empty(0, np.int32), counts)
     np.cumsum(counts, out=offsets[1:])
     neighbours = np.empty(offsets[-1], np.int32)
-    _fill(X, radius, body, n, lo, cell, dims, start, order, offsets, neighbours)
+    _scan(X, radius, body, n, lo, cell, dims, start, order, True, offsets, neighbours, counts)
     return offsets, neighbours
 
 
