@@ -13,6 +13,7 @@ from numba import prange
 from .._jit import jit
 from ..hookspecs import Q
 from .kernel import dw_dr
+from .linalg import symmetric_eigen_extremes
 
 Q_SIZE = int(Q.SIZE)
 
@@ -55,16 +56,7 @@ def particle_measures(sigma, n_total, von_mises, max_principal):
         d00, d11, d22 = s[0, 0] - p, s[1, 1] - p, s[2, 2] - p
         j2 = 0.5 * (d00 * d00 + d11 * d11 + d22 * d22) + s[0, 1] ** 2 + s[0, 2] ** 2 + s[1, 2] ** 2
         von_mises[i] = np.sqrt(3.0 * j2)
-        # largest eigenvalue of a symmetric 3x3 (trigonometric form of Cardano's)
-        if j2 <= 1e-30 * (p * p + 1e-300):
-            max_principal[i] = p
-            continue
-        j3 = (d00 * (d11 * d22 - s[1, 2] ** 2) - s[0, 1] * (s[0, 1] * d22 - s[1, 2] * s[0, 2])
-              + s[0, 2] * (s[0, 1] * s[1, 2] - d11 * s[0, 2]))
-        arg = 0.5 * j3 * (3.0 / j2) ** 1.5
-        arg = min(1.0, max(-1.0, arg))
-        theta = np.arccos(arg) / 3.0
-        max_principal[i] = p + 2.0 * np.sqrt(j2 / 3.0) * np.cos(theta)
+        max_principal[i] = symmetric_eigen_extremes(s)[1]
 
 
 @jit

@@ -11,14 +11,18 @@ from .._jit import jit
 from ..materials.elastic import svk_stress
 from ..materials.plastic_hydro import update as plastic_hydro_update
 from .kernel import dw_dr
-from .linalg import det3, inv3, matmul3, matmul3_bt
+from .linalg import det3, inv3, matmul3, matmul3_bt, symmetric_eigen_extremes
 
 # A particle whose correction matrix is this close to singular has lost the
 # support that defines F (too few intact bonds, or all on one line/plane) ...
 SINGULAR_DET = 1e-6
 # ... and so has one left with less than this fraction of its reference bonds:
-# its F would rest on a few neighbours across a crack and can invert.
+# its F would rest on a few neighbours across a crack and can invert ...
 MIN_INTACT_FRACTION = 0.1
+# ... and one whose L has an eigenvalue below this (1 with full support, 0.5 at a
+# face, 0.175 at the corner of a cube): L^-1 would amplify any motion along that
+# direction, and in a spall zone such particles reached 30 GPa (eigenvalues 0.01-0.05).
+MIN_EIGENVALUE = 0.1
 
 
 @jit(parallel=True)
@@ -47,7 +51,7 @@ def correction(X, volume, offsets, neighbours, damage, h, dim, n, Linv, supporte
             L[a, a] = 1.0
         det = inv3(L, Linv[i])
         enough = intact >= max(dim, MIN_INTACT_FRACTION * (offsets[i + 1] - offsets[i]))
-        supported[i] = det > SINGULAR_DET and enough
+        supported[i] = det > SINGULAR_DET and enough and symmetric_eigen_extremes(L)[0] > MIN_EIGENVALUE
         if not supported[i]:
             Linv[i, :, :] = 0.0
 

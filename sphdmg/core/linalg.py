@@ -1,5 +1,7 @@
 """3x3 helpers written out, so the hot loops allocate nothing."""
 
+import numpy as np
+
 from .._jit import jit
 
 
@@ -52,3 +54,20 @@ def matmul3_at(A, B, out):
     for a in range(3):
         for b in range(3):
             out[a, b] = A[0, a] * B[0, b] + A[1, a] * B[1, b] + A[2, a] * B[2, b]
+
+
+@jit
+def symmetric_eigen_extremes(s):
+    """(smallest, largest) eigenvalue of a symmetric 3x3, by the trigonometric form of
+    Cardano's formula on its deviator."""
+    p = (s[0, 0] + s[1, 1] + s[2, 2]) / 3.0
+    d00, d11, d22 = s[0, 0] - p, s[1, 1] - p, s[2, 2] - p
+    j2 = 0.5 * (d00 * d00 + d11 * d11 + d22 * d22) + s[0, 1] ** 2 + s[0, 2] ** 2 + s[1, 2] ** 2
+    if j2 <= 1e-30 * (p * p + 1e-300):
+        return p, p
+    j3 = (d00 * (d11 * d22 - s[1, 2] ** 2) - s[0, 1] * (s[0, 1] * d22 - s[1, 2] * s[0, 2])
+          + s[0, 2] * (s[0, 1] * s[1, 2] - d11 * s[0, 2]))
+    arg = min(1.0, max(-1.0, 0.5 * j3 * (3.0 / j2) ** 1.5))
+    theta = np.arccos(arg) / 3.0
+    radius = 2.0 * np.sqrt(j2 / 3.0)
+    return p + radius * np.cos(theta + 2.0 * np.pi / 3.0), p + radius * np.cos(theta)
