@@ -22,7 +22,7 @@ from .core.forces import bond_forces, hourglass_stiffness
 from .core.kinematics import MODEL_PLASTIC_HYDRO, correction, deformation_and_stress
 from .deck.models import Deck
 from .setup.laws import compile_damage
-from .setup.scene import SPRING_SAFETY, Scene, build_scene
+from .setup.scene import SPRING_SAFETY, Scene, build_scene, contact_springs
 
 VOIGT = ((0, 0), (1, 1), (2, 2), (1, 2), (0, 2), (0, 1))
 _STRESS = {"stress_xx": (0, 0), "stress_yy": (1, 1), "stress_zz": (2, 2), "stress_yz": (1, 2), "stress_xz": (0, 2), "stress_xy": (0, 1)}
@@ -98,7 +98,8 @@ class Simulation:
         self._hourglass_power = 0.0
         self._has_contact = len(s.contact_candidates) > 0
         self._contact_cell = float(np.max(s.contact_distance)) if self._has_contact else 0.0
-        self.spring_dt = min(s.contact_dt, self._hourglass_dt())
+        self._hourglass_limit = self._hourglass_dt()
+        self.touching = np.zeros(nt, np.int64)  # contacts each particle pressed in the last force pass
         self.damage_laws = compile_damage(deck, s)
         if self.damage_laws:
             size = max(1, max(law.state_size for law in self.damage_laws))
@@ -174,7 +175,7 @@ class Simulation:
         if self._has_contact:
             contact_forces(self.x, s.body, s.contact_candidates, s.n, s.dim, s.contact_allowed, s.contact_distance,
                            s.contact_stiffness, self._contact_cell, s.offsets, s.neighbours, self.damage, self.force,
-                           self.contact_energy)
+                           self.contact_energy, self.touching)
             clock("contact")
 
     def _clock(self, stage: str):
@@ -234,12 +235,21 @@ class Simulation:
         omega = np.sqrt(2.0 * np.max(k / s.mass))
         return SPRING_SAFETY * 2.0 / omega
 
+    def spring_dt(self) -> float:
+        """Half the stability limit of the stiffest spring: hourglass, or contact with as
+        many contacts as the most crowded particle had in the last force pass (fragments
+        of a broken body can press one particle from all sides)."""
+        if not self._has_contact:
+            return self._hourglass_limit
+        crowd = max(int(self.touching.max(initial=0)), contact_springs(self.scene.dim))
+        return min(self.scene.contact_dt * np.sqrt(contact_springs(self.scene.dim) / crowd), self._hourglass_limit)
+
     def stable_dt(self) -> float:
         """CFL on the wave speed, and a fixed fraction of the stability limit of the
         stiffest penalty spring (contact, hourglass), whichever is smaller."""
         s = self.scene
         speed = np.sqrt(np.einsum("ij,ij->i", self.v[: s.n], self.v[: s.n]))
-        dt = min(self.deck.time.cfl * np.min(s.h[: s.n] / (self.sound_speed[: s.n] + speed)), self.spring_dt)
+        dt = min(self.deck.time.cfl * np.min(s.h[: s.n] / (self.sound_speed[: s.n] + speed)), self.spring_dt())
         if self.deck.time.dt is not None:
             dt = min(dt, self.deck.time.dt)
         return float(dt)

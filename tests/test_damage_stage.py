@@ -70,3 +70,13 @@ def test_a_scene_without_damage_never_runs_the_damage_stage():
     for _ in range(5):
         with_laws.step(with_laws.stable_dt())
     assert with_laws.stage_calls["damage"] == 6  # the forces of setup, then one per step
+
+
+def test_contact_time_step_shrinks_with_the_most_crowded_particle():
+    """Rubble can press one particle from all sides: the contact springs' stability
+    limit falls as 1/sqrt(contacts) once a particle has more than a flat face gives."""
+    sim = Simulation(_block(3, 4))  # damage laws: the block touches its own fragments
+    sim._hourglass_limit = np.inf  # look at the contact bound alone
+    face = sim.spring_dt()
+    sim.touching[0] = 16  # four times the 4 contacts of a particle on a flat face
+    assert sim.spring_dt() == pytest.approx(face / 2, rel=1e-12)

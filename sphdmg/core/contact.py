@@ -73,8 +73,9 @@ def _bonded(i, j, offsets, neighbours, damage):
 
 @jit(parallel=True)
 def contact_forces(x, body, candidates, n_real, dim, allowed, distance, stiffness, cell, offsets, neighbours, damage,
-                   force, energy):
-    """Adds contact forces to `force` of real candidates; energy[i] gets half of each pair's potential."""
+                   force, energy, touching):
+    """Adds contact forces to `force` of real candidates; energy[i] gets half of each pair's
+    potential and touching[i] the number of particles i presses on."""
     lo, cell, dims, start, order = build_grid(x, candidates, cell, dim)
     nc = len(candidates)
     for q in prange(nc):
@@ -87,6 +88,7 @@ def contact_forces(x, body, candidates, n_real, dim, allowed, distance, stiffnes
             ci[a] = min(int((x[i, a] - lo[a]) / cell), dims[a] - 1)
         f0 = f1 = f2 = 0.0
         e = 0.0
+        count = 0
         r0 = -1 if dim > 0 else 0
         r1 = -1 if dim > 1 else 0
         r2 = -1 if dim > 2 else 0
@@ -126,7 +128,9 @@ def contact_forces(x, body, candidates, n_real, dim, allowed, distance, stiffnes
                         f1 -= fm * d1
                         f2 -= fm * d2
                         e += 0.25 * stiffness[bi, bj] * overlap * overlap
+                        count += 1
         force[i, 0] += f0
         force[i, 1] += f1
         force[i, 2] += f2
         energy[i] = e
+        touching[i] = count

@@ -62,7 +62,7 @@ class Scene:
     contact_allowed: np.ndarray  # (n_bodies, n_bodies) bool
     contact_distance: np.ndarray  # (n_bodies, n_bodies)
     contact_stiffness: np.ndarray  # (n_bodies, n_bodies)
-    contact_dt: float  # time-step bound from the stiffest contact spring (with SPRING_SAFETY)
+    contact_dt: float  # time-step bound from the stiffest contact spring (with SPRING_SAFETY), contact_springs at once
     gauges: list[Gauge] = field(default_factory=list)
 
     @property
@@ -273,6 +273,12 @@ def _constraints(deck: m.Deck, X, body_id, names):
     return np.concatenate(index), np.concatenate(mask), np.concatenate(value)
 
 
+def contact_springs(dim: int) -> int:
+    """Contacts one particle of a flat face presses at once; the time step is scaled
+    down at run time where rubble gives a particle more."""
+    return 2 ** (dim - 1)
+
+
 def _contact(deck: m.Deck, names, body_id, volume, mass, mat_data, material_names):
     dim = deck.dimension
     nb = len(names)
@@ -302,7 +308,7 @@ def _contact(deck: m.Deck, names, body_id, volume, mass, mat_data, material_name
                 distance[a, b] = rc
                 stiffness[a, b] = k
                 m_min = min(mass[body_id[: len(mass)] == a].min(), mass[body_id[: len(mass)] == b].min())
-                springs = 2 ** (dim - 1)  # neighbours one particle can press on at once
+                springs = contact_springs(dim)
                 omega = np.sqrt(springs * k * 2.0 / m_min)
                 dt = min(dt, SPRING_SAFETY * 2.0 / omega)
     candidates = np.nonzero(np.any(allowed, axis=1)[body_id])[0].astype(np.int64)
