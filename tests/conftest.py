@@ -32,6 +32,22 @@ def deck_from(data: dict, **changes):
     return parse_deck(data)
 
 
+def flyer_plate_pair(spacing: float) -> tuple[dict, dict]:
+    """The 1D flyer plate and the 3D column of 4 x 4 particles per layer (four
+    symmetry planes), both at `spacing`, the column's gauge at a particle's centre."""
+    one, three = example("flyer_plate_1d.json"), example("flyer_plate_3d.json")
+    width = 4 * spacing
+    for deck in (one, three):
+        for body in deck["bodies"].values():
+            body["spacing"] = spacing
+    for body in three["bodies"].values():
+        body["geometry"]["max"][:2] = [width, width]
+    for plane in three["boundaries"]:
+        plane["point"] = [width if v else 0 for v in plane["point"]]
+    three["gauges"]["pmma"]["at"][:2] = [1.5 * spacing, 1.5 * spacing]
+    return one, three
+
+
 @pytest.fixture(scope="session", autouse=True)
 def warm_kernels():
     """Compile (or load from cache) the step kernels once, on the smallest scene."""

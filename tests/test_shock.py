@@ -2,12 +2,11 @@
 elastic precursor in a long target, a 3D column against the 1D trace, and
 symmetric impacts from 50 to 2000 m/s on the Hugoniot."""
 
-import copy
 
 import numpy as np
 import pytest
 
-from conftest import deck_from, example
+from conftest import deck_from, example, flyer_plate_pair
 from sphdmg.analysis.elastic_impact import crossing_time
 from sphdmg.analysis.hugoniot import from_deck, impedance_match
 from sphdmg.simulation import run
@@ -94,18 +93,9 @@ def test_symmetric_impacts_stay_on_the_hugoniot_3d(velocity):
 
 @pytest.mark.parametrize("spacing", [pytest.param(1e-4, id="coarse"), pytest.param(5e-5, id="full", marks=pytest.mark.slow)])
 def test_3d_column_reproduces_the_1d_gauge(spacing):
-    one = copy.deepcopy(ONE_D)
-    three = copy.deepcopy(example("flyer_plate_3d.json"))
-    del three["bodies"]["target"]["damage"]
-    w = 4 * spacing
+    one, three = flyer_plate_pair(spacing)
     for deck in (one, three):
-        for b in deck["bodies"].values():
-            b["spacing"] = spacing
-    for b in three["bodies"].values():
-        b["geometry"]["max"][:2] = [w, w]
-    for p in three["boundaries"]:
-        p["point"] = [w if v else 0 for v in p["point"]]
-    three["gauges"]["pmma"]["at"][:2] = [1.5 * spacing, 1.5 * spacing]
+        del deck["bodies"]["target"]["damage"]
     four_in = f"{10 + 3.5 * spacing * 1e3} mm"
     one["gauges"]["pmma"]["at"] = [four_in]
     three["gauges"]["pmma"]["at"][2] = four_in

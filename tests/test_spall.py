@@ -7,7 +7,7 @@ import copy
 import numpy as np
 import pytest
 
-from conftest import deck_from, example
+from conftest import deck_from, example, flyer_plate_pair
 from sphdmg.simulation import run
 
 DECK = example("flyer_plate_1d.json")
@@ -83,18 +83,9 @@ def test_3d_column_starts_to_spall_when_the_1d_model_does(spacing):
     Where the column then comes apart is not asserted: its tension passes the spall
     strength earlier and over a wider zone than in 1D, and the damage zone is rubble
     whose widest velocity jump moves with round-off (docs/decisions.md)."""
-    one = copy.deepcopy(DECK)
-    three = example("flyer_plate_3d.json")
-    w = 4 * spacing
+    one, three = flyer_plate_pair(spacing)
     for deck in (one, three):
         deck["time"]["end"] = "3.2 us"
-        for b in deck["bodies"].values():
-            b["spacing"] = spacing
-    for b in three["bodies"].values():
-        b["geometry"]["max"][:2] = [w, w]
-    for p in three["boundaries"]:
-        p["point"] = [w if v else 0 for v in p["point"]]
-    three["gauges"]["pmma"]["at"][:2] = [1.5 * spacing, 1.5 * spacing]
     t1 = run(deck_from(one), write=False, progress=False).summary["first_bond_failure"]
     t3 = run(deck_from(three), write=False, progress=False).summary["first_bond_failure"]
     assert t1 > 0 and t3 > 0
