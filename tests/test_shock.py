@@ -2,7 +2,6 @@
 elastic precursor in a long target, a 3D column against the 1D trace, and
 symmetric impacts from 50 to 2000 m/s on the Hugoniot."""
 
-
 import numpy as np
 import pytest
 
