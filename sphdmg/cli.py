@@ -12,10 +12,9 @@ import sys
 from pathlib import Path
 
 from . import __version__
+from .bench import CASES as _BENCH_CASES, PROBLEMS as _BENCH_PROBLEMS
 
 EXIT_OK, EXIT_FAILED, EXIT_INVALID = 0, 1, 2
-_BENCH_CASES = ("throughput", "damage_cost", "startup", "lammps", "accuracy")
-_BENCH_PROBLEMS = ("elastic_impact", "flyer_plate", "oscillating_plate")
 
 
 class _Parser(argparse.ArgumentParser):

@@ -38,11 +38,10 @@ def lattice_area_scale(dim: int, h_factor: float) -> float:
         axes = np.meshgrid(*[np.arange(-reach, reach + 1)] * d, indexing="ij")
         m = np.stack([a.ravel() for a in axes], axis=1).astype(float)
         r = np.sqrt((m * m).sum(axis=1))
-        q = r / h_factor
-        keep = (r > 0) & (q < 2.0)
-        q, r, mx = q[keep], r[keep], m[keep, 0]
-        slope = np.where(q < 1.0, 3.0 * q - 2.25 * q * q, 0.75 * (2.0 - q) ** 2)
-        return float(np.sum(slope * mx * mx / r))
+        keep = (r > 0) & (r < 2.0 * h_factor)
+        # the 1D kernel's slope for every dimension: the normalisation cancels in the ratio
+        slope = np.array([-dw_dr(x, h_factor, 1) for x in r[keep]])
+        return float(np.sum(slope * m[keep, 0] ** 2 / r[keep]))
 
     return moment(dim) / moment(1)
 

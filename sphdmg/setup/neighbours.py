@@ -11,25 +11,14 @@ from numba import prange
 from .._jit import jit
 
 
-@jit
-def _cell_of(x, lo, cell, dims):
-    c = 0
-    for a in range(3):
-        k = min(max(int((x[a] - lo[a]) / cell), 0), dims[a] - 1)
-        c = c * dims[a] + k
-    return c
-
-
 @jit(parallel=True)
 def _scan(X, radius, body, n, lo, cell, dims, start, order, fill, offsets, neighbours, counts):
     """For each real particle, its neighbours of the same body within its radius:
     counted into `counts`, or (fill=True) written into its row of `neighbours`."""
     for i in prange(n):
         ci = np.empty(3, np.int64)
-        rest = _cell_of(X[i], lo, cell, dims)
-        for a in range(2, -1, -1):
-            ci[a] = rest % dims[a]
-            rest //= dims[a]
+        for a in range(3):
+            ci[a] = min(max(int((X[i, a] - lo[a]) / cell), 0), dims[a] - 1)
         r2 = radius[i] * radius[i]
         k = offsets[i] if fill else 0
         for o0 in range(-1, 2):
