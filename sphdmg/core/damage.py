@@ -58,19 +58,20 @@ def particle_measures(sigma, n_total, von_mises, max_principal):
         max_principal[i] = symmetric_eigen_extremes(s)[1]
 
 
+@jit(inline=True)
+def _rotated(R, s, a, b):
+    """(R s R^T)_ab"""
+    acc = 0.0
+    for c in range(3):
+        acc += R[a, c] * (s[c, 0] * R[b, 0] + s[c, 1] * R[b, 1] + s[c, 2] * R[b, 2])
+    return acc
+
+
 @jit
 def _rotate_voigt(R, s, out, at):
     """out[at:at+6] = R s R^T in Voigt order 11 22 33 23 13 12."""
-    t = np.zeros((3, 3))
-    for a in range(3):
-        for b in range(3):
-            acc = 0.0
-            for c in range(3):
-                for d in range(3):
-                    acc += R[a, c] * s[c, d] * R[b, d]
-            t[a, b] = acc
-    out[at], out[at + 1], out[at + 2] = t[0, 0], t[1, 1], t[2, 2]
-    out[at + 3], out[at + 4], out[at + 5] = t[1, 2], t[0, 2], t[0, 1]
+    out[at], out[at + 1], out[at + 2] = _rotated(R, s, 0, 0), _rotated(R, s, 1, 1), _rotated(R, s, 2, 2)
+    out[at + 3], out[at + 4], out[at + 5] = _rotated(R, s, 1, 2), _rotated(R, s, 0, 2), _rotated(R, s, 0, 1)
 
 
 @jit(parallel=True)
@@ -93,26 +94,27 @@ def bond_areas(X, volume, offsets, neighbours, h, dim, area_scale, Linv, rows, a
 
 
 @jit(inline=True)
-def _normal_stress(s, n0, n1, n2):
-    """n . s . n"""
-    return (n0 * (s[0, 0] * n0 + s[0, 1] * n1 + s[0, 2] * n2) + n1 * (s[1, 0] * n0 + s[1, 1] * n1 + s[1, 2] * n2)
-            + n2 * (s[2, 0] * n0 + s[2, 1] * n1 + s[2, 2] * n2))
+def _quadratic_form(s, t, x0, x1, x2):
+    """x . (s + t) . x, for any (not only symmetric) s and t."""
+    return ((s[0, 0] + t[0, 0]) * x0 * x0 + (s[1, 1] + t[1, 1]) * x1 * x1 + (s[2, 2] + t[2, 2]) * x2 * x2
+            + (s[0, 1] + s[1, 0] + t[0, 1] + t[1, 0]) * x0 * x1 + (s[0, 2] + s[2, 0] + t[0, 2] + t[2, 0]) * x0 * x2
+            + (s[1, 2] + s[2, 1] + t[1, 2] + t[2, 1]) * x1 * x2)
 
 
 @jit(inline=True)
 def _fill(q, needs, i, j, k, x, X, volume, sigma, axes, von_mises, max_principal, dJ, area):
     """The slots of q that `needs` asks for, for bond k = (i, j)."""
-    d0, d1, d2 = X[j, 0] - X[i, 0], X[j, 1] - X[i, 1], X[j, 2] - X[i, 2]
-    r0 = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
     if needs[0] or needs[7]:
         x0, x1, x2 = x[j, 0] - x[i, 0], x[j, 1] - x[i, 1], x[j, 2] - x[i, 2]
-        r = np.sqrt(x0 * x0 + x1 * x1 + x2 * x2)
+        rsq = x0 * x0 + x1 * x1 + x2 * x2
         if needs[0]:
-            n0, n1, n2 = x0 / r, x1 / r, x2 / r
-            t = _normal_stress(sigma[i], n0, n1, n2) + _normal_stress(sigma[j], n0, n1, n2)
-            q[Q.TRACTION] = 0.5 * t
+            # mean of n . sigma . n at the two ends, n = x_ij / r, over one division
+            q[Q.TRACTION] = 0.5 * _quadratic_form(sigma[i], sigma[j], x0, x1, x2) / rsq
+    if needs[4] or needs[7]:
+        d0, d1, d2 = X[j, 0] - X[i, 0], X[j, 1] - X[i, 1], X[j, 2] - X[i, 2]
+        r0 = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
         if needs[7]:
-            q[Q.STRETCH] = r / r0 - 1.0
+            q[Q.STRETCH] = np.sqrt(rsq) / r0 - 1.0
     if needs[1]:
         q[Q.VON_MISES] = 0.5 * (von_mises[i] + von_mises[j])
     if needs[2]:

@@ -11,7 +11,7 @@ import numpy as np
 from numba import prange
 
 from .._jit import jit
-from .kernel import dw_dr, w
+from .kernel import norms, shape_and_slope, w
 
 
 @jit(parallel=True)
@@ -35,7 +35,14 @@ def bond_forces(x, v, X, volume, density, J, sound_speed, offsets, neighbours, d
     fragments together.
     """
     viscous = viscosity_linear > 0.0 or viscosity_quadratic > 0.0
+    hourglass = hourglass_coefficient > 0.0
     for i in prange(n):
+        hi = h[i]
+        inv_h = 1.0 / hi
+        w_norm, dw_norm = norms(hi, dim)
+        Vi = volume[i]
+        active_i = supported[i] and J[i] > 0.0
+        rho_i = density[i] / J[i] if active_i else 0.0
         f0 = f1 = f2 = 0.0
         q0 = q1 = q2 = 0.0
         p0 = p1 = p2 = 0.0
@@ -47,47 +54,54 @@ def bond_forces(x, v, X, volume, density, J, sound_speed, offsets, neighbours, d
             j = neighbours[k]
             d0, d1, d2 = X[j, 0] - X[i, 0], X[j, 1] - X[i, 1], X[j, 2] - X[i, 2]
             r0 = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
-            s = -intact * volume[i] * volume[j] * dw_dr(r0, h[i], dim) / r0
+            inv_r0 = 1.0 / r0
+            shape, slope = shape_and_slope(r0 * inv_h)
+            VV = intact * Vi * volume[j]
+            s = -VV * dw_norm * slope * inv_r0
             g0, g1, g2 = s * d0, s * d1, s * d2
             f0 += (M[i, 0, 0] + M[j, 0, 0]) * g0 + (M[i, 0, 1] + M[j, 0, 1]) * g1 + (M[i, 0, 2] + M[j, 0, 2]) * g2
             f1 += (M[i, 1, 0] + M[j, 1, 0]) * g0 + (M[i, 1, 1] + M[j, 1, 1]) * g1 + (M[i, 1, 2] + M[j, 1, 2]) * g2
             f2 += (M[i, 2, 0] + M[j, 2, 0]) * g0 + (M[i, 2, 1] + M[j, 2, 1]) * g1 + (M[i, 2, 2] + M[j, 2, 2]) * g2
-            wi = 1.0 if supported[i] and J[i] > 0.0 else 0.0
-            wj = 1.0 if supported[j] and J[j] > 0.0 else 0.0
-            if wi + wj == 0.0:
+            if not (hourglass or viscous):
                 continue
-            wi, wj = wi / (wi + wj), wj / (wi + wj)
-            if hourglass_coefficient > 0.0:
-                x0, x1, x2 = x[j, 0] - x[i, 0], x[j, 1] - x[i, 1], x[j, 2] - x[i, 2]
-                r = np.sqrt(x0 * x0 + x1 * x1 + x2 * x2)
+            active_j = supported[j] and J[j] > 0.0
+            if not (active_i or active_j):
+                continue
+            wi = 0.5 if active_j else 1.0
+            wi = wi if active_i else 0.0
+            wj = 1.0 - wi
+            x0, x1, x2 = x[j, 0] - x[i, 0], x[j, 1] - x[i, 1], x[j, 2] - x[i, 2]
+            rsq = x0 * x0 + x1 * x1 + x2 * x2
+            if hourglass:
                 e0 = (wi * F[i, 0, 0] + wj * F[j, 0, 0]) * d0 + (wi * F[i, 0, 1] + wj * F[j, 0, 1]) * d1 + (wi * F[i, 0, 2] + wj * F[j, 0, 2]) * d2 - x0
                 e1 = (wi * F[i, 1, 0] + wj * F[j, 1, 0]) * d0 + (wi * F[i, 1, 1] + wj * F[j, 1, 1]) * d1 + (wi * F[i, 1, 2] + wj * F[j, 1, 2]) * d2 - x1
                 e2 = (wi * F[i, 2, 0] + wj * F[j, 2, 0]) * d0 + (wi * F[i, 2, 1] + wj * F[j, 2, 1]) * d1 + (wi * F[i, 2, 2] + wj * F[j, 2, 2]) * d2 - x2
-                # mismatch along the bond: > 0 means j sits closer than F predicts
-                mismatch = (e0 * x0 + e1 * x1 + e2 * x2) / r
-                stiffness = (intact * hourglass_coefficient * 0.5 * (hourglass_modulus[i] + hourglass_modulus[j])
-                             * volume[i] * volume[j] * w(r0, h[i], dim) / (r0 * r0))
-                c = -stiffness * mismatch / r
+                # the mismatch along the bond is (e . x)/r (> 0: j sits closer than F
+                # predicts) and it pushes along x/r, so only r^2 is needed
+                stiffness = (hourglass_coefficient * 0.5 * (hourglass_modulus[i] + hourglass_modulus[j])
+                             * VV * w_norm * shape * inv_r0 * inv_r0)
+                c = -stiffness * (e0 * x0 + e1 * x1 + e2 * x2) / rsq
                 q0 += c * x0
                 q1 += c * x1
                 q2 += c * x2
             if viscous:
-                x0, x1, x2 = x[j, 0] - x[i, 0], x[j, 1] - x[i, 1], x[j, 2] - x[i, 2]
                 approach = (v[j, 0] - v[i, 0]) * x0 + (v[j, 1] - v[i, 1]) * x1 + (v[j, 2] - v[i, 2]) * x2
-                if approach < 0.0:
-                    r = np.sqrt(x0 * x0 + x1 * x1 + x2 * x2)
-                    hi = h[i]
-                    mu = hi * approach / (r * r + 0.01 * hi * hi)
-                    rho = (wi * density[i] / J[i] if wi > 0.0 else 0.0) + (wj * density[j] / J[j] if wj > 0.0 else 0.0)
-                    c_ij = 0.5 * (sound_speed[i] + sound_speed[j])
-                    Pi = (-viscosity_linear * c_ij * mu + viscosity_quadratic * mu * mu) / rho
-                    # m_i m_j Pi grad W(x_ij), pushing i away from j
-                    mi, mj = density[i] * volume[i], density[j] * volume[j]
-                    c = intact * mi * mj * Pi * dw_dr(r, hi, dim) / r
-                    p0 += c * x0
-                    p1 += c * x1
-                    p2 += c * x2
-                    heat += 0.5 * c * approach
+                # receding pairs get Pi = 0 through approach = 0, without a branch that
+                # round-off velocities make unpredictable
+                approach = min(approach, 0.0)
+                r = np.sqrt(rsq)
+                den = rsq + 0.01 * hi * hi
+                rho = wi * rho_i + (wj * density[j] / J[j] if active_j else 0.0)
+                c_ij = 0.5 * (sound_speed[i] + sound_speed[j])
+                # m_i m_j Pi grad W(x_ij), pushing i away from j, with mu = h approach / den,
+                # over one division
+                c = (intact * density[i] * Vi * density[j] * volume[j] * dw_norm * shape_and_slope(r * inv_h)[1]
+                     * hi * approach * (viscosity_quadratic * hi * approach - viscosity_linear * c_ij * den)
+                     / (den * den * rho * r))
+                p0 += c * x0
+                p1 += c * x1
+                p2 += c * x2
+                heat += 0.5 * c * approach
         force[i, 0] = f0 + q0 + p0
         force[i, 1] = f1 + q1 + p1
         force[i, 2] = f2 + q2 + p2

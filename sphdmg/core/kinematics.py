@@ -10,7 +10,7 @@ from numba import prange
 from .._jit import jit
 from ..materials.elastic import svk_stress
 from ..materials.plastic_hydro import update as plastic_hydro_update
-from .kernel import dw_dr
+from .kernel import dw_dr, norms, shape_and_slope
 from .linalg import det3, inv3, matmul3, matmul3_bt, symmetric_eigen_extremes
 
 # A particle whose correction matrix is this close to singular has lost the
@@ -59,6 +59,11 @@ def correction(X, volume, offsets, neighbours, damage, h, dim, n, Linv, supporte
 MODEL_ELASTIC, MODEL_PLASTIC_HYDRO = 0, 1
 
 
+# Particles per task of the parallel particle loops: each task allocates its
+# 3x3 scratch once, not once per particle (allocation cost as much as a bond loop).
+CHUNK = 64
+
+
 @jit(parallel=True)
 def deformation_and_stress(x, v, X, volume, offsets, neighbours, damage, h, dim, n, dt, Linv, supported,
                            material, model, stiffness, params, axes,
@@ -67,47 +72,68 @@ def deformation_and_stress(x, v, X, volume, offsets, neighbours, damage, h, dim,
     M_i = P_i Linv_i (what the force pass needs) and the energy stored per
     reference volume (elastic strain energy, or internal energy), for every real
     particle. Writes row i only."""
-    for i in prange(n):
-        Fr = np.zeros((3, 3))
-        Fdr = np.zeros((3, 3))
-        for k in range(offsets[i], offsets[i + 1]):
-            if damage[k] >= 1.0:
+    for chunk in prange((n + CHUNK - 1) // CHUNK):
+        work = np.empty((9, 3, 3))
+        Fr, Fdot, P, material_work = work[0], work[1], work[2], work[3:]
+        for i in range(chunk * CHUNK, min(n, (chunk + 1) * CHUNK)):
+            inv_h = 1.0 / h[i]
+            dw_norm = norms(h[i], dim)[1]
+            # sum_j (x_j - x_i) (x) V_j grad W_ij, and the same with v for the rate
+            a00 = a01 = a02 = a10 = a11 = a12 = a20 = a21 = a22 = 0.0
+            b00 = b01 = b02 = b10 = b11 = b12 = b20 = b21 = b22 = 0.0
+            for k in range(offsets[i], offsets[i + 1]):
+                if damage[k] >= 1.0:
+                    continue
+                j = neighbours[k]
+                d0, d1, d2 = X[j, 0] - X[i, 0], X[j, 1] - X[i, 1], X[j, 2] - X[i, 2]
+                r = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+                s = -volume[j] * dw_norm * shape_and_slope(r * inv_h)[1] / r
+                g0, g1, g2 = s * d0, s * d1, s * d2
+                u0, u1, u2 = x[j, 0] - x[i, 0], x[j, 1] - x[i, 1], x[j, 2] - x[i, 2]
+                a00 += u0 * g0
+                a01 += u0 * g1
+                a02 += u0 * g2
+                a10 += u1 * g0
+                a11 += u1 * g1
+                a12 += u1 * g2
+                a20 += u2 * g0
+                a21 += u2 * g1
+                a22 += u2 * g2
+                if need_rate:
+                    u0, u1, u2 = v[j, 0] - v[i, 0], v[j, 1] - v[i, 1], v[j, 2] - v[i, 2]
+                    b00 += u0 * g0
+                    b01 += u0 * g1
+                    b02 += u0 * g2
+                    b10 += u1 * g0
+                    b11 += u1 * g1
+                    b12 += u1 * g2
+                    b20 += u2 * g0
+                    b21 += u2 * g1
+                    b22 += u2 * g2
+            Fr[0, 0], Fr[0, 1], Fr[0, 2] = a00, a01, a02
+            Fr[1, 0], Fr[1, 1], Fr[1, 2] = a10, a11, a12
+            Fr[2, 0], Fr[2, 1], Fr[2, 2] = a20, a21, a22
+            Fi = F[i]
+            matmul3_bt(Fr, Linv[i], Fi)
+            for a in range(dim, 3):
+                Fi[a, a] = 1.0
+            J[i] = det3(Fi)
+            if not supported[i] or J[i] <= 0.0:
+                # no support (or a mapping turned inside out across a crack), no stress:
+                # the particle still moves and still touches
+                M[i, :, :] = 0.0
+                sigma[i, :, :] = 0.0
+                stored_energy[i] = 0.0
                 continue
-            j = neighbours[k]
-            d0, d1, d2 = X[j, 0] - X[i, 0], X[j, 1] - X[i, 1], X[j, 2] - X[i, 2]
-            r = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
-            s = -volume[j] * dw_dr(r, h[i], dim) / r
-            g0, g1, g2 = s * d0, s * d1, s * d2
-            for a in range(3):
-                dxa = x[j, a] - x[i, a]
-                Fr[a, 0] += dxa * g0
-                Fr[a, 1] += dxa * g1
-                Fr[a, 2] += dxa * g2
-            if need_rate:
-                for a in range(3):
-                    dva = v[j, a] - v[i, a]
-                    Fdr[a, 0] += dva * g0
-                    Fdr[a, 1] += dva * g1
-                    Fdr[a, 2] += dva * g2
-        Fi = F[i]
-        matmul3_bt(Fr, Linv[i], Fi)
-        for a in range(dim, 3):
-            Fi[a, a] = 1.0
-        J[i] = det3(Fi)
-        if not supported[i] or J[i] <= 0.0:
-            # no support (or a mapping turned inside out across a crack), no stress:
-            # the particle still moves and still touches
-            M[i, :, :] = 0.0
-            sigma[i, :, :] = 0.0
-            stored_energy[i] = 0.0
-            continue
-        P = np.empty((3, 3))
-        mat = material[i]
-        if model[mat] == MODEL_PLASTIC_HYDRO:
-            Fdot = np.empty((3, 3))
-            matmul3_bt(Fdr, Linv[i], Fdot)
-            stored_energy[i] = plastic_hydro_update(Fi, Fdot, dt, params[mat], deviator[i], state[i], sigma[i], P)
-            sound_speed[i] = state[i, 4]
-        else:
-            stored_energy[i] = svk_stress(Fi, axes[i], stiffness[mat], P, sigma[i])
-        matmul3(P, Linv[i], M[i])
+            mat = material[i]
+            if model[mat] == MODEL_PLASTIC_HYDRO:
+                Fr[0, 0], Fr[0, 1], Fr[0, 2] = b00, b01, b02
+                Fr[1, 0], Fr[1, 1], Fr[1, 2] = b10, b11, b12
+                Fr[2, 0], Fr[2, 1], Fr[2, 2] = b20, b21, b22
+                matmul3_bt(Fr, Linv[i], Fdot)
+                stored_energy[i] = plastic_hydro_update(Fi, Fdot, dt, params[mat], deviator[i], state[i], sigma[i], P,
+                                                        material_work)
+                sound_speed[i] = state[i, 4]
+            else:
+                stored_energy[i] = svk_stress(Fi, axes[i], stiffness[mat], P, sigma[i], material_work)
+            matmul3(P, Linv[i], M[i])

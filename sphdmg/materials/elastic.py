@@ -35,14 +35,15 @@ def orthotropic_stiffness(m) -> np.ndarray:
 
 
 @jit
-def svk_stress(F, R, C, P_out, sigma_out):
+def svk_stress(F, R, C, P_out, sigma_out, work):
     """First Piola-Kirchhoff P and Cauchy sigma for deformation gradient F.
 
     R holds the material axes a, b, c as rows (global -> material), C the 6x6
     stiffness in those axes. Returns the strain energy per reference volume,
-    1/2 S : E.
+    1/2 S : E. `work` is caller-owned (>= 5, 3, 3) scratch, so that a particle
+    loop allocates nothing.
     """
-    E = np.empty((3, 3))
+    E, RE, Em = work[0], work[1], work[2]
     matmul3_at(F, F, E)
     for a in range(3):
         E[a, a] -= 1.0
@@ -50,16 +51,14 @@ def svk_stress(F, R, C, P_out, sigma_out):
         for b in range(3):
             E[a, b] *= 0.5
     # strain in material axes, E' = R E R^T
-    RE = np.empty((3, 3))
-    Em = np.empty((3, 3))
     matmul3(R, E, RE)
     matmul3_bt(RE, R, Em)
-    eps = np.empty(6)
+    eps, sv = work[3].reshape(9), work[4].reshape(9)
     eps[0], eps[1], eps[2] = Em[0, 0], Em[1, 1], Em[2, 2]
     eps[3], eps[4], eps[5] = 2.0 * Em[1, 2], 2.0 * Em[0, 2], 2.0 * Em[0, 1]
-    sv = np.zeros(6)
     energy = 0.0
     for a in range(6):
+        sv[a] = 0.0
         for b in range(6):
             sv[a] += C[a, b] * eps[b]
         energy += 0.5 * sv[a] * eps[a]

@@ -64,18 +64,17 @@ def eos_terms(J, prm):
 
 
 @jit
-def update(F, Fdot, dt, prm, s, state, sigma_out, P_out):
+def update(F, Fdot, dt, prm, s, state, sigma_out, P_out, work):
     """Advance particle stress over dt. `s` (3x3 deviator) is updated in place;
     state = [plastic strain, internal energy E per ref volume, pressure, J of the
-    last update, sound speed]. Writes Cauchy sigma and first Piola-Kirchhoff P."""
-    Finv = np.empty((3, 3))
+    last update, sound speed]. Writes Cauchy sigma and first Piola-Kirchhoff P.
+    `work` is caller-owned (>= 4, 3, 3) scratch, so that a particle loop allocates nothing."""
+    Finv, l, s_old, ds = work[0], work[1], work[2], work[3]
     J = inv3(F, Finv)
-    l = np.empty((3, 3))
     matmul3(Fdot, Finv, l)
     G = prm[SHEAR]
     trD = l[0, 0] + l[1, 1] + l[2, 2]
-    s_old = s.copy()
-    ds = np.empty((3, 3))
+    s_old[:, :] = s
     for a in range(3):
         for b in range(3):
             D = 0.5 * (l[a, b] + l[b, a])
