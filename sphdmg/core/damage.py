@@ -75,7 +75,7 @@ def _rotate_voigt(R, s, out, at):
 
 
 @jit(parallel=True)
-def bond_areas(X, volume, offsets, neighbours, h, dim, area_scale, Linv, rows, area):
+def bond_areas(X, volume, offsets, neighbours, gradient_weight, area_scale, Linv, rows, area):
     """Q.AREA of every bond of the particles flagged in `rows`: |A_ij| R_d with the
     current L_i^-1 (it changes only where the bond set does)."""
     for i in prange(len(rows)):
@@ -83,10 +83,8 @@ def bond_areas(X, volume, offsets, neighbours, h, dim, area_scale, Linv, rows, a
             continue
         for k in range(offsets[i], offsets[i + 1]):
             j = neighbours[k]
-            d0, d1, d2 = X[j, 0] - X[i, 0], X[j, 1] - X[i, 1], X[j, 2] - X[i, 2]
-            r0 = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
-            s = -volume[i] * volume[j] * dw_dr(r0, h[i], dim) / r0
-            g0, g1, g2 = s * d0, s * d1, s * d2
+            s = volume[i] * volume[j] * gradient_weight[k]
+            g0, g1, g2 = s * (X[j, 0] - X[i, 0]), s * (X[j, 1] - X[i, 1]), s * (X[j, 2] - X[i, 2])
             a0 = Linv[i, 0, 0] * g0 + Linv[i, 0, 1] * g1 + Linv[i, 0, 2] * g2
             a1 = Linv[i, 1, 0] * g0 + Linv[i, 1, 1] * g1 + Linv[i, 1, 2] * g2
             a2 = Linv[i, 2, 0] * g0 + Linv[i, 2, 1] * g1 + Linv[i, 2, 2] * g2

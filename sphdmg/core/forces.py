@@ -11,12 +11,12 @@ import numpy as np
 from numba import prange
 
 from .._jit import jit
-from .kernel import norms, shape_and_slope, w
+from .kernel import norms, shape_and_slope
 
 
 @jit(parallel=True)
-def bond_forces(x, v, X, volume, density, J, sound_speed, offsets, neighbours, damage, h, dim, n, M, F, supported,
-                hourglass_modulus, hourglass_coefficient, viscosity_linear, viscosity_quadratic,
+def bond_forces(x, v, X, volume, density, J, sound_speed, offsets, neighbours, damage, gradient_weight,
+                hourglass_weight, h, dim, n, M, F, supported, hourglass_modulus, hourglass_coefficient, viscosity_linear, viscosity_quadratic,
                 force, hourglass_force, viscous_force, viscous_heat):
     """Internal force on every real particle, and its hourglass and viscous parts.
 
@@ -39,7 +39,7 @@ def bond_forces(x, v, X, volume, density, J, sound_speed, offsets, neighbours, d
     for i in prange(n):
         hi = h[i]
         inv_h = 1.0 / hi
-        w_norm, dw_norm = norms(hi, dim)
+        dw_norm = norms(hi, dim)[1]
         Vi = volume[i]
         active_i = supported[i] and J[i] > 0.0
         rho_i = density[i] / J[i] if active_i else 0.0
@@ -53,11 +53,8 @@ def bond_forces(x, v, X, volume, density, J, sound_speed, offsets, neighbours, d
                 continue
             j = neighbours[k]
             d0, d1, d2 = X[j, 0] - X[i, 0], X[j, 1] - X[i, 1], X[j, 2] - X[i, 2]
-            r0 = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
-            inv_r0 = 1.0 / r0
-            shape, slope = shape_and_slope(r0 * inv_h)
             VV = intact * Vi * volume[j]
-            s = -VV * dw_norm * slope * inv_r0
+            s = VV * gradient_weight[k]
             g0, g1, g2 = s * d0, s * d1, s * d2
             f0 += (M[i, 0, 0] + M[j, 0, 0]) * g0 + (M[i, 0, 1] + M[j, 0, 1]) * g1 + (M[i, 0, 2] + M[j, 0, 2]) * g2
             f1 += (M[i, 1, 0] + M[j, 1, 0]) * g0 + (M[i, 1, 1] + M[j, 1, 1]) * g1 + (M[i, 1, 2] + M[j, 1, 2]) * g2
@@ -79,7 +76,7 @@ def bond_forces(x, v, X, volume, density, J, sound_speed, offsets, neighbours, d
                 # the mismatch along the bond is (e . x)/r (> 0: j sits closer than F
                 # predicts) and it pushes along x/r, so only r^2 is needed
                 stiffness = (hourglass_coefficient * 0.5 * (hourglass_modulus[i] + hourglass_modulus[j])
-                             * VV * w_norm * shape * inv_r0 * inv_r0)
+                             * VV * hourglass_weight[k])
                 c = -stiffness * (e0 * x0 + e1 * x1 + e2 * x2) / rsq
                 q0 += c * x0
                 q1 += c * x1
@@ -115,14 +112,13 @@ def bond_forces(x, v, X, volume, density, J, sound_speed, offsets, neighbours, d
 
 
 @jit
-def hourglass_stiffness(X, volume, offsets, neighbours, h, dim, n, hourglass_modulus, hourglass_coefficient, out):
+def hourglass_stiffness(volume, offsets, neighbours, hourglass_weight, n, hourglass_modulus, hourglass_coefficient,
+                        out):
     """Sum of the hourglass spring stiffnesses of each real particle (for the time step)."""
     for i in range(n):
         s = 0.0
         for k in range(offsets[i], offsets[i + 1]):
             j = neighbours[k]
-            d0, d1, d2 = X[j, 0] - X[i, 0], X[j, 1] - X[i, 1], X[j, 2] - X[i, 2]
-            r0sq = d0 * d0 + d1 * d1 + d2 * d2
             s += (hourglass_coefficient * 0.5 * (hourglass_modulus[i] + hourglass_modulus[j])
-                  * volume[i] * volume[j] * w(np.sqrt(r0sq), h[i], dim) / r0sq)
+                  * volume[i] * volume[j] * hourglass_weight[k])
         out[i] = s

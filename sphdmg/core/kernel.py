@@ -7,6 +7,9 @@ loop, which is where `w` and `dw_dr` spent most of their time.
 
 import math
 
+import numpy as np
+from numba import prange
+
 from .._jit import jit
 
 
@@ -46,3 +49,27 @@ def w(r, h, dim):
 @jit
 def dw_dr(r, h, dim):
     return norms(h, dim)[1] * shape_and_slope(r / h)[1]
+
+
+@jit(parallel=True)
+def reference_bond_weights(X, offsets, neighbours, h, dim, n, gradient, value):
+    """The kernel terms of each bond that depend on its reference length alone, with
+    row i's h: gradient[k] = -dW/dr / r0, so that grad_i W_ij = gradient[k] X_ij
+    (X_ij = X_j - X_i), and, when `value` has room, value[k] = W / r0^2 (the
+    hourglass spring's weight). Stored (float32) because every step's bond passes
+    would otherwise spend a third of their time on a square root, a division and
+    this spline; the correction matrix is built from the same rounded weights, so
+    F stays exactly consistent."""
+    with_value = len(value) > 0
+    for i in prange(n):
+        w_norm, dw_norm = norms(h[i], dim)
+        inv_h = 1.0 / h[i]
+        for k in range(offsets[i], offsets[i + 1]):
+            j = neighbours[k]
+            d0, d1, d2 = X[j, 0] - X[i, 0], X[j, 1] - X[i, 1], X[j, 2] - X[i, 2]
+            r0sq = d0 * d0 + d1 * d1 + d2 * d2
+            r0 = np.sqrt(r0sq)
+            shape, slope = shape_and_slope(r0 * inv_h)
+            gradient[k] = -dw_norm * slope / r0
+            if with_value:
+                value[k] = w_norm * shape / r0sq

@@ -10,7 +10,6 @@ from numba import prange
 from .._jit import jit
 from ..materials.elastic import svk_stress
 from ..materials.plastic_hydro import update as plastic_hydro_update
-from .kernel import dw_dr, norms, shape_and_slope
 from .linalg import det3, inv3, matmul3, matmul3_bt, symmetric_eigen_extremes
 
 # A particle whose correction matrix is this close to singular has lost the
@@ -26,7 +25,7 @@ MIN_EIGENVALUE = 0.1
 
 
 @jit(parallel=True)
-def correction(X, volume, offsets, neighbours, damage, h, dim, n, Linv, supported, rows):
+def correction(X, volume, offsets, neighbours, damage, gradient_weight, dim, n, Linv, supported, rows):
     """Linv_i = (sum_j V_j grad W_ij (x) X_ji)^-1 over intact bonds, for the real
     particles flagged in `rows` (those whose bond set changed)."""
     for i in prange(n):
@@ -40,8 +39,7 @@ def correction(X, volume, offsets, neighbours, damage, h, dim, n, Linv, supporte
             intact += 1
             j = neighbours[k]
             d0, d1, d2 = X[j, 0] - X[i, 0], X[j, 1] - X[i, 1], X[j, 2] - X[i, 2]
-            r = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
-            s = -volume[j] * dw_dr(r, h[i], dim) / r
+            s = volume[j] * gradient_weight[k]
             g = (s * d0, s * d1, s * d2)
             for a in range(3):
                 L[a, 0] += g[a] * d0
@@ -65,7 +63,7 @@ CHUNK = 64
 
 
 @jit(parallel=True)
-def deformation_and_stress(x, v, X, volume, offsets, neighbours, damage, h, dim, n, dt, Linv, supported,
+def deformation_and_stress(x, v, X, volume, offsets, neighbours, damage, gradient_weight, dim, n, dt, Linv, supported,
                            material, model, stiffness, params, axes,
                            F, J, M, sigma, deviator, state, stored_energy, sound_speed, need_rate):
     """F_i (and its rate when a rate-form material needs it), J_i, Cauchy sigma_i,
@@ -76,8 +74,6 @@ def deformation_and_stress(x, v, X, volume, offsets, neighbours, damage, h, dim,
         work = np.empty((9, 3, 3))
         Fr, Fdot, P, material_work = work[0], work[1], work[2], work[3:]
         for i in range(chunk * CHUNK, min(n, (chunk + 1) * CHUNK)):
-            inv_h = 1.0 / h[i]
-            dw_norm = norms(h[i], dim)[1]
             # sum_j (x_j - x_i) (x) V_j grad W_ij, and the same with v for the rate
             a00 = a01 = a02 = a10 = a11 = a12 = a20 = a21 = a22 = 0.0
             b00 = b01 = b02 = b10 = b11 = b12 = b20 = b21 = b22 = 0.0
@@ -85,10 +81,8 @@ def deformation_and_stress(x, v, X, volume, offsets, neighbours, damage, h, dim,
                 if damage[k] >= 1.0:
                     continue
                 j = neighbours[k]
-                d0, d1, d2 = X[j, 0] - X[i, 0], X[j, 1] - X[i, 1], X[j, 2] - X[i, 2]
-                r = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
-                s = -volume[j] * dw_norm * shape_and_slope(r * inv_h)[1] / r
-                g0, g1, g2 = s * d0, s * d1, s * d2
+                s = volume[j] * gradient_weight[k]
+                g0, g1, g2 = s * (X[j, 0] - X[i, 0]), s * (X[j, 1] - X[i, 1]), s * (X[j, 2] - X[i, 2])
                 u0, u1, u2 = x[j, 0] - x[i, 0], x[j, 1] - x[i, 1], x[j, 2] - x[i, 2]
                 a00 += u0 * g0
                 a01 += u0 * g1
