@@ -36,13 +36,17 @@ def bond_forces(x, v, X, volume, density, J, sound_speed, offsets, neighbours, d
     """
     viscous = viscosity_linear > 0.0 or viscosity_quadratic > 0.0
     hourglass = hourglass_coefficient > 0.0
+    # current density, 0 for a particle without F: read per bond, so computed once per particle
+    current_density = np.empty(len(J))
+    for i in prange(len(J)):
+        current_density[i] = density[i] / J[i] if supported[i] and J[i] > 0.0 else 0.0
     for i in prange(n):
         hi = h[i]
         inv_h = 1.0 / hi
         dw_norm = norms(hi, dim)[1]
         Vi = volume[i]
-        active_i = supported[i] and J[i] > 0.0
-        rho_i = density[i] / J[i] if active_i else 0.0
+        rho_i = current_density[i]
+        active_i = rho_i > 0.0
         f0 = f1 = f2 = 0.0
         q0 = q1 = q2 = 0.0
         p0 = p1 = p2 = 0.0
@@ -61,7 +65,8 @@ def bond_forces(x, v, X, volume, density, J, sound_speed, offsets, neighbours, d
             f2 += (M[i, 2, 0] + M[j, 2, 0]) * g0 + (M[i, 2, 1] + M[j, 2, 1]) * g1 + (M[i, 2, 2] + M[j, 2, 2]) * g2
             if not (hourglass or viscous):
                 continue
-            active_j = supported[j] and J[j] > 0.0
+            rho_j = current_density[j]
+            active_j = rho_j > 0.0
             if not (active_i or active_j):
                 continue
             wi = 0.5 if active_j else 1.0
@@ -88,7 +93,7 @@ def bond_forces(x, v, X, volume, density, J, sound_speed, offsets, neighbours, d
                 approach = min(approach, 0.0)
                 r = np.sqrt(rsq)
                 den = rsq + 0.01 * hi * hi
-                rho = wi * rho_i + (wj * density[j] / J[j] if active_j else 0.0)
+                rho = wi * rho_i + wj * rho_j
                 c_ij = 0.5 * (sound_speed[i] + sound_speed[j])
                 # m_i m_j Pi grad W(x_ij), pushing i away from j, with mu = h approach / den,
                 # over one division
