@@ -17,7 +17,7 @@ import numpy as np
 
 from .core.boundaries import impose_velocity, mirror_kinematics, mirror_tensor
 from .core.contact import contact_forces
-from .core.damage import bond_areas, lattice_area_scale, particle_measures, rows_with, symmetrise
+from .core.damage import bond_areas, detach, lattice_area_scale, particle_measures, rows_with, symmetrise
 from .core.forces import bond_forces, hourglass_stiffness
 from .core.kinematics import MODEL_PLASTIC_HYDRO, correction, deformation_and_stress
 from .deck.models import Deck
@@ -213,10 +213,26 @@ class Simulation:
                 law.driver.visibility_bonds(law.first, law.last, law.rule_params, s.X, s.offsets, s.neighbours,
                                             self.damage, self.failed)
         symmetrise(s.n, s.offsets, s.reverse, self.damage, self.failed)
+        self.update_bond_set()
+
+    def update_bond_set(self):
+        """L^-1 and support for the particles with bonds marked in `failed`. A particle
+        that loses its support is debris: it leaves every bond it still has, and
+        meets its old neighbours through contact; that can take others' support in
+        turn, so this repeats until no particle loses it. Left bonded, debris hung on
+        neighbours whose L^-1 is large, at frequencies the time step does not resolve,
+        and the rubble of the 3D flyer-plate column gained energy until the run blew up
+        (docs/decisions.md)."""
+        s = self.scene
         changed = np.zeros(s.n, np.bool_)
-        rows_with(s.n, s.offsets, self.failed, changed)
-        self.update_correction(changed)
-        self.failed[:] = False
+        while True:
+            rows_with(s.n, s.offsets, self.failed, changed)
+            self.failed[:] = False
+            supported_before = self.supported.copy()
+            self.update_correction(changed)
+            lost = supported_before & ~self.supported
+            if not lost.any() or not detach(s.n, s.offsets, s.neighbours, lost, self.damage, self.failed):
+                return
 
     def apply_constraints(self):
         s = self.scene

@@ -178,14 +178,18 @@ def check_crack(axis, scale=1, spacing=SPACING, ligament=LIGAMENT):
     # one-sided selection: every damaging (owner) row is a bond with e . n > 0 ...
     assert owners.any(), report
     assert np.all(e[owners] @ n > 0.0), report
-    # ... and each broken bond has exactly one owner, the particle on the -n side;
-    # its reverse is broken by the symmetrisation only
+    # ... and each bond the law broke has exactly one owner, the particle on the -n
+    # side; its reverse is broken by the symmetrisation only
     broken = (sim.damage >= 1.0) & (s.neighbours < s.n)
     assert np.all(sim.damage[s.reverse[broken]] >= 1.0), report
     own_here, own_there = sim.damaging[broken], sim.damaging[s.reverse[broken]]
-    assert np.all(own_here ^ own_there), report
+    by_law = own_here | own_there
+    # the rest were left by a particle that lost its support between two cracked layers
+    left_by_debris = ~sim.supported[rows[broken]] | ~sim.supported[s.neighbours[broken]]
+    assert np.all(left_by_debris[~by_law]), report
+    assert np.all(own_here[by_law] ^ own_there[by_law]), report
     ahead = (s.X[s.neighbours[broken]] - s.X[rows[broken]]) @ n > 0  # this row's particle is on the -n side
-    assert np.all(own_here == ahead), report
+    assert np.all(own_here[by_law] == ahead[by_law]), report
 
     # the crack plane: normal within 10 degrees of the mode's normal
     assert angle < 10.0, report

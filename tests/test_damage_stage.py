@@ -80,3 +80,23 @@ def test_contact_time_step_shrinks_with_the_most_crowded_particle():
     face = sim.spring_dt()
     sim.touching[0] = 16  # four times the 4 contacts of a particle on a flat face
     assert sim.spring_dt() == pytest.approx(face / 2, rel=1e-12)
+
+
+def test_a_particle_that_loses_its_support_leaves_all_its_bonds():
+    """Debris keeps no bond (it meets its old neighbours through contact); its
+    neighbours keep their support and lose only the bond to it."""
+    sim = Simulation(_block(3, 6))
+    s = sim.scene
+    p = int(np.argmin(np.linalg.norm(s.X[: s.n] - 3e-4, axis=1)))  # an interior particle
+    row = np.arange(s.offsets[p], s.offsets[p + 1])
+    cut = row[: int(0.95 * len(row))]  # fewer than 10 % of its bonds left: no support
+    for k in (*cut, *s.reverse[cut]):
+        sim.damage[k] = 1.0
+        sim.failed[k] = True
+    sim.update_bond_set()
+    assert not sim.supported[p]
+    assert np.all(sim.damage[row] == 1.0) and np.all(sim.damage[s.reverse[row]] == 1.0)
+    assert sim.supported[: s.n].sum() == s.n - 1
+    others = np.ones(s.n_bonds, bool)
+    others[row] = others[s.reverse[row]] = False
+    assert np.all(sim.damage[others] == 0.0)

@@ -90,3 +90,22 @@ def test_3d_column_starts_to_spall_when_the_1d_model_does(spacing):
     t3 = run(deck_from(three), write=False, progress=False).summary["first_bond_failure"]
     assert t1 > 0 and t3 > 0
     assert t3 / t1 - 1 == pytest.approx(0, abs=0.03)
+
+
+@pytest.mark.parametrize("spacing", [pytest.param(1e-4, id="coarse"), pytest.param(5e-5, id="full", marks=pytest.mark.slow)])
+def test_3d_column_comes_apart_without_blowing_up(spacing):
+    """The 3D column runs through its spall to the end of the experiment (8 us) with
+    bounded stress and energy. Particles that lose their support leave their bonds
+    (debris meets its neighbours through contact); while they stayed bonded, the
+    50 um column's rubble gained energy from 4.5 us on and reached 100 GPa at 5.5 us.
+    Measured: energy +2.8 % (100 um) and +3.6 % (50 um) over the run, the gain coming
+    while bonds damage (their forces fall by (1 - w), the stored energy does not);
+    largest stress at the end 0.4 GPa."""
+    _, three = flyer_plate_pair(spacing)
+    r = run(deck_from(three), write=False, progress=False)
+    sim = r.state
+    assert sim.time == pytest.approx(8e-6, rel=1e-9)
+    assert sim.broken_bonds().sum() > 0 and (~sim.supported[: sim.scene.n]).sum() > 0
+    total = r.energy["total"]
+    assert np.max(np.abs(total / total[0] - 1)) < 0.05
+    assert np.abs(sim.sigma[: sim.scene.n]).max() < 2e9

@@ -152,3 +152,18 @@ def rows_with(n, offsets, flags, out):
         for k in range(offsets[i], offsets[i + 1]):
             hit = hit or flags[k]
         out[i] = hit
+
+
+@jit(parallel=True)
+def detach(n, offsets, neighbours, lost, damage, failed):
+    """Breaks every intact bond with an end in `lost` (particles, ghosts included,
+    that have just lost their support); returns how many. Row i writes only its own
+    bonds, and the two rows of a pair see the same ends, so the pair stays equal."""
+    count = 0
+    for i in prange(n):
+        for k in range(offsets[i], offsets[i + 1]):
+            if damage[k] < 1.0 and (lost[i] or lost[neighbours[k]]):
+                damage[k] = 1.0
+                failed[k] = True
+                count += 1
+    return count
