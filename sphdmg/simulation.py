@@ -41,11 +41,14 @@ class Energy:
     contact: float = 0.0
     hourglass: float = 0.0  # work absorbed by the hourglass springs
     viscous: float = 0.0  # artificial-viscosity heat of elastic materials (rate-form ones keep it as internal energy)
+    # work the damaged part of the bond forces did not do: F and the stored energy count a
+    # damaging bond whole, its force only by (1 - w)
+    damage: float = 0.0
     boundary_work: float = 0.0  # work done on the body by imposed velocities
 
     @property
     def total(self) -> float:
-        return self.kinetic + self.strain + self.internal + self.contact + self.hourglass + self.viscous
+        return self.kinetic + self.strain + self.internal + self.contact + self.hourglass + self.viscous + self.damage
 
 
 @dataclass
@@ -110,6 +113,7 @@ class Simulation:
             self.von_mises = np.zeros(nt if measures else 0)
             self.max_principal = np.zeros(nt if measures else 0)
             self._J_before = np.ones(nt)
+        self.withheld_force = np.zeros((n if self.damage_laws else 0, 3))
         # bond areas are kept only for laws that read them, and follow L^-1; float32 is
         # ample for an area and halves the array (memory per particle, DESIGN §7)
         self.bond_area = np.zeros(s.n_bonds if any(law.needs("area") for law in self.damage_laws) else 0, np.float32)
@@ -126,6 +130,7 @@ class Simulation:
         if self.profile is not None:
             self.profile.clear()  # setup and compilation are not the step's
         self._hourglass_power = self._power(self.hourglass_force)
+        self._damage_power = self._power(self.withheld_force) if self.damage_laws else 0.0
         self.measure_energy()
 
     # ------------------------------------------------------------------ stages
@@ -170,7 +175,7 @@ class Simulation:
         bond_forces(self.x, self.v, s.X, s.volume, s.density, self.J, self.sound_speed, s.offsets, s.neighbours,
                     self.damage, s.gradient_weight, s.hourglass_weight, s.h, s.dim, s.n, self.M, self.F, self.supported,
                     s.hourglass_modulus, self.deck.hourglass.coefficient, *self._viscosity, self.force, self.hourglass_force,
-                    self.viscous_force, self.viscous_heat)
+                    self.viscous_force, self.viscous_heat, self.withheld_force)
         clock("bond forces")
         if self._has_contact:
             contact_forces(self.x, s.body, s.contact_candidates, s.n, s.dim, s.contact_allowed, s.contact_distance,
@@ -289,6 +294,10 @@ class Simulation:
         power = self._power(self.hourglass_force)
         self.energy.hourglass -= 0.5 * dt * (self._hourglass_power + power)
         self._hourglass_power = power
+        if self.damage_laws:
+            power = self._power(self.withheld_force)
+            self.energy.damage += 0.5 * dt * (self._damage_power + power)
+            self._damage_power = power
         self.time += dt
         self._clock("integration and boundaries")
         self.step_count += 1
@@ -325,6 +334,7 @@ class Simulation:
             arrays.update(damaging=self.damaging, bond_state=self.bond_state)
         e = self.energy
         attrs = {"time": self.time, "step": self.step_count, "hourglass": e.hourglass, "viscous": e.viscous,
+                 "damage": e.damage,
                  "boundary_work": e.boundary_work}
         return arrays, attrs
 
@@ -344,9 +354,11 @@ class Simulation:
         self.time, self.step_count = float(attrs["time"]), int(attrs["step"])
         for key in ("hourglass", "viscous", "boundary_work"):
             setattr(self.energy, key, float(attrs[key]))
+        self.energy.damage = float(attrs.get("damage", 0.0))  # not in checkpoints written before it was booked
         self.update_correction()
         self.compute_forces()
         self._hourglass_power = self._power(self.hourglass_force)
+        self._damage_power = self._power(self.withheld_force) if self.damage_laws else 0.0
         self.measure_energy()
 
     # ------------------------------------------------------------------ what output sees
@@ -451,7 +463,8 @@ def run(deck: Deck, output: str | Path | None = None, progress: bool = True, str
     path = Path(output or deck.output.file)
 
     gauge_hist = {g.name: {q: [] for q in ["time"] + g.record} for g in s.gauges}
-    energy_keys = ("time", "kinetic", "strain", "internal", "contact", "hourglass", "viscous", "boundary_work", "total")
+    energy_keys = ("time", "kinetic", "strain", "internal", "contact", "hourglass", "viscous", "damage", "boundary_work",
+                   "total")
     energy_hist = {k: [] for k in energy_keys}
     e0 = _resume(sim, Path(restart), path, gauge_hist, energy_hist) if restart else None
 

@@ -100,3 +100,23 @@ def test_a_particle_that_loses_its_support_leaves_all_its_bonds():
     others = np.ones(s.n_bonds, bool)
     others[row] = others[s.reverse[row]] = False
     assert np.all(sim.damage[others] == 0.0)
+
+
+def test_the_work_damaged_bonds_withhold_is_booked_as_damage_energy():
+    """A half-damaged bond transmits half its force while F (and the strain energy)
+    still counts it whole; the balance closes only with that work booked."""
+    sim = Simulation(_block(1, 20))
+    s = sim.scene
+    centre = s.X[: s.n, 0] - 1e-3
+    for i in np.where(np.abs(centre) < 2.5e-4)[0]:
+        sim.damage[s.offsets[i]: s.offsets[i + 1]] = 0.5
+    sim.v[: s.n, 0] = 20.0 * centre / 1e-3  # stretched from the centre out
+    sim.compute_forces()
+    sim._damage_power = sim._power(sim.withheld_force)
+    start = sim.measure_energy().total
+    for _ in range(200):
+        sim.step(sim.stable_dt())
+    e = sim.measure_energy()
+    # measured: damage 1.86 J of 359 J; the balance closes to 0.13 J with it, 1.73 J without
+    assert abs(e.damage) > 0.003 * start
+    assert abs(e.total - start) < 0.1 * abs(e.damage)

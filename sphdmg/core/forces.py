@@ -16,9 +16,15 @@ from .kernel import norms, shape_and_slope
 
 @jit(parallel=True)
 def bond_forces(x, v, X, volume, density, J, sound_speed, offsets, neighbours, damage, gradient_weight,
-                hourglass_weight, h, dim, n, M, F, supported, hourglass_modulus, hourglass_coefficient, viscosity_linear, viscosity_quadratic,
-                force, hourglass_force, viscous_force, viscous_heat):
+                hourglass_weight, h, dim, n, M, F, supported, hourglass_modulus, hourglass_coefficient,
+                viscosity_linear, viscosity_quadratic, force, hourglass_force, viscous_force, viscous_heat,
+                withheld_force):
     """Internal force on every real particle, and its hourglass and viscous parts.
+
+    `withheld_force` (when it has rows) gets the part of the stress force that bond
+    damage takes away, sum_j w_ij (P_i A_ij - P_j A_ji). F and the stored energy still
+    count a damaging bond whole, so the work of this part is the energy the
+    balance must book as damage (Simulation.step).
 
     Hourglass control (Ganzenmueller 2015): the current bond x_ij is compared with
     the one the two particles' F predict, 1/2 (F_i + F_j) X_ij; the mismatch along
@@ -36,6 +42,7 @@ def bond_forces(x, v, X, volume, density, J, sound_speed, offsets, neighbours, d
     """
     viscous = viscosity_linear > 0.0 or viscosity_quadratic > 0.0
     hourglass = hourglass_coefficient > 0.0
+    withheld = len(withheld_force) > 0
     # current density, 0 for a particle without F: read per bond, so computed once per particle
     current_density = np.empty(len(J))
     for i in prange(len(J)):
@@ -51,6 +58,7 @@ def bond_forces(x, v, X, volume, density, J, sound_speed, offsets, neighbours, d
         q0 = q1 = q2 = 0.0
         p0 = p1 = p2 = 0.0
         heat = 0.0
+        w0 = w1 = w2 = 0.0
         for k in range(offsets[i], offsets[i + 1]):
             intact = 1.0 - damage[k]
             if intact <= 0.0:
@@ -58,11 +66,18 @@ def bond_forces(x, v, X, volume, density, J, sound_speed, offsets, neighbours, d
             j = neighbours[k]
             d0, d1, d2 = X[j, 0] - X[i, 0], X[j, 1] - X[i, 1], X[j, 2] - X[i, 2]
             VV = intact * Vi * volume[j]
-            s = VV * gradient_weight[k]
+            s = Vi * volume[j] * gradient_weight[k]
             g0, g1, g2 = s * d0, s * d1, s * d2
-            f0 += (M[i, 0, 0] + M[j, 0, 0]) * g0 + (M[i, 0, 1] + M[j, 0, 1]) * g1 + (M[i, 0, 2] + M[j, 0, 2]) * g2
-            f1 += (M[i, 1, 0] + M[j, 1, 0]) * g0 + (M[i, 1, 1] + M[j, 1, 1]) * g1 + (M[i, 1, 2] + M[j, 1, 2]) * g2
-            f2 += (M[i, 2, 0] + M[j, 2, 0]) * g0 + (M[i, 2, 1] + M[j, 2, 1]) * g1 + (M[i, 2, 2] + M[j, 2, 2]) * g2
+            t0 = (M[i, 0, 0] + M[j, 0, 0]) * g0 + (M[i, 0, 1] + M[j, 0, 1]) * g1 + (M[i, 0, 2] + M[j, 0, 2]) * g2
+            t1 = (M[i, 1, 0] + M[j, 1, 0]) * g0 + (M[i, 1, 1] + M[j, 1, 1]) * g1 + (M[i, 1, 2] + M[j, 1, 2]) * g2
+            t2 = (M[i, 2, 0] + M[j, 2, 0]) * g0 + (M[i, 2, 1] + M[j, 2, 1]) * g1 + (M[i, 2, 2] + M[j, 2, 2]) * g2
+            f0 += intact * t0
+            f1 += intact * t1
+            f2 += intact * t2
+            if withheld:
+                w0 += damage[k] * t0
+                w1 += damage[k] * t1
+                w2 += damage[k] * t2
             if not (hourglass or viscous):
                 continue
             rho_j = current_density[j]
@@ -114,6 +129,10 @@ def bond_forces(x, v, X, volume, density, J, sound_speed, offsets, neighbours, d
         viscous_force[i, 1] = p1
         viscous_force[i, 2] = p2
         viscous_heat[i] = heat
+        if withheld:
+            withheld_force[i, 0] = w0
+            withheld_force[i, 1] = w1
+            withheld_force[i, 2] = w2
 
 
 @jit
