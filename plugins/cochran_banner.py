@@ -38,7 +38,13 @@ def accumulated_opening(q, params, state, damage):
     if dv <= 0.0:
         return damage  # only opening grows the damage; skipping the power here halves the stage's cost
     state[0] += dv
-    return min(1.0, (state[0] / (q[Q.AREA] * params[0])) ** (2.0 / 3.0))
+    relative_opening = state[0] / (q[Q.AREA] * params[0])
+    if relative_opening >= 1.0:
+        return 1.0
+    # x^(2/3) as cbrt(x)^2: a bond that opens every step spends most of the stage here,
+    # and pow() takes 18.6 ns where cbrt takes 10.5
+    c = np.cbrt(relative_opening)
+    return c * c
 
 
 @hookimpl

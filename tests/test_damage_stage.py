@@ -10,7 +10,7 @@ from sphdmg.core.damage import lattice_area_scale
 from sphdmg.simulation import Simulation
 
 
-def _block(dim, cells, damage=True, spacing=1e-4):
+def _block(dim, cells, damage=True, spacing=1e-4, **extra):
     size = [cells * spacing] * dim
     body = {"material": "al", "spacing": spacing, "geometry": {"type": "box", "min": [0.0] * dim, "max": size}}
     if damage:
@@ -20,7 +20,7 @@ def _block(dim, cells, damage=True, spacing=1e-4):
         "title": "block", "dimension": dim, "kernel": {"h_factor": 1.3}, "time": {"end": 1e-7},
         "materials": {"al": {"model": "linear_elastic", "density": 2700, "youngs_modulus": "70 GPa",
                              "poisson_ratio": 0.3}},
-        "bodies": {"block": body}, "output": {"file": "block.h5"}})
+        "bodies": {"block": body}, "output": {"file": "block.h5"}, **extra})
 
 
 def _axis_bond_opening_length(dim):
@@ -120,3 +120,15 @@ def test_the_work_damaged_bonds_withhold_is_booked_as_damage_energy():
     # measured: damage 1.86 J of 359 J; the balance closes to 0.13 J with it, 1.73 J without
     assert abs(e.damage) > 0.003 * start
     assert abs(e.total - start) < 0.1 * abs(e.damage)
+
+
+def test_two_particles_pressed_onto_one_point_give_finite_forces():
+    """Rubble can drive a particle onto another: the viscous and hourglass terms,
+    which divide by the current bond length, must not turn that into 0/0."""
+    sim = Simulation(_block(3, 4, viscosity={"linear": 0.5, "quadratic": 1.0}))
+    s = sim.scene
+    j = s.neighbours[s.offsets[0]]
+    sim.x[j] = sim.x[0]
+    sim.v[0, 0] = 10.0
+    sim.compute_forces()
+    assert np.isfinite(sim.force).all()

@@ -88,7 +88,8 @@ def bond_forces(x, v, X, volume, density, J, sound_speed, offsets, neighbours, d
             wi = wi if active_i else 0.0
             wj = 1.0 - wi
             x0, x1, x2 = x[j, 0] - x[i, 0], x[j, 1] - x[i, 1], x[j, 2] - x[i, 2]
-            rsq = x0 * x0 + x1 * x1 + x2 * x2
+            # floored so that two particles pressed onto one point give no 0/0
+            rsq = max(x0 * x0 + x1 * x1 + x2 * x2, 1e-24 * hi * hi)
             if hourglass:
                 e0 = (wi * F[i, 0, 0] + wj * F[j, 0, 0]) * d0 + (wi * F[i, 0, 1] + wj * F[j, 0, 1]) * d1 + (wi * F[i, 0, 2] + wj * F[j, 0, 2]) * d2 - x0
                 e1 = (wi * F[i, 1, 0] + wj * F[j, 1, 0]) * d0 + (wi * F[i, 1, 1] + wj * F[j, 1, 1]) * d1 + (wi * F[i, 1, 2] + wj * F[j, 1, 2]) * d2 - x1
