@@ -139,8 +139,8 @@ class Simulation:
         """L^-1 from the intact bonds, for the particles in `rows` (default: all)."""
         s = self.scene
         rows = np.ones(s.n, np.bool_) if rows is None else rows
-        correction(s.X, s.volume, s.offsets, s.neighbours, self.damage, s.gradient_weight, s.dim, s.n, self.Linv, self.supported,
-                   rows)
+        correction(s.X, s.volume, s.offsets, s.neighbours, self.damage, s.gradient_weight, s.dim, s.n, self.Linv,
+                   self.supported, rows)
         if len(self.bond_area):
             bond_areas(s.X, s.volume, s.offsets, s.neighbours, s.gradient_weight, self._area_scale, self.Linv, rows,
                        self.bond_area)
@@ -159,8 +159,8 @@ class Simulation:
             self._J_before[:] = self.J
         clock("symmetry ghosts")
         deformation_and_stress(self.x, self.v, s.X, s.volume, s.offsets, s.neighbours, self.damage, s.gradient_weight,
-                               s.dim, s.n, dt, self.Linv, self.supported, s.material, s.model, s.stiffness, s.params, s.axes,
-                               self.F, self.J, self.M, self.sigma, self.deviator, self.material_state,
+                               s.dim, s.n, dt, self.Linv, self.supported, s.material, s.model, s.stiffness, s.params,
+                               s.axes, self.F, self.J, self.M, self.sigma, self.deviator, self.material_state,
                                self.stored_energy, self.sound_speed, self._need_rate)
         clock("deformation and stress")
         if len(s.ghost_source):
@@ -174,8 +174,8 @@ class Simulation:
             clock("damage")
         bond_forces(self.x, self.v, s.X, s.volume, s.density, self.J, self.sound_speed, s.offsets, s.neighbours,
                     self.damage, s.gradient_weight, s.hourglass_weight, s.h, s.dim, s.n, self.M, self.F, self.supported,
-                    s.hourglass_modulus, self.deck.hourglass.coefficient, *self._viscosity, self.force, self.hourglass_force,
-                    self.viscous_force, self.viscous_heat, self.withheld_force)
+                    s.hourglass_modulus, self.deck.hourglass.coefficient, *self._viscosity, self.force,
+                    self.hourglass_force, self.viscous_force, self.viscous_heat, self.withheld_force)
         clock("bond forces")
         if self._has_contact:
             contact_forces(self.x, s.body, s.contact_candidates, s.n, s.dim, s.contact_allowed, s.contact_distance,
@@ -251,7 +251,8 @@ class Simulation:
         if coefficient == 0.0:
             return np.inf
         k = np.zeros(s.n)
-        hourglass_stiffness(s.volume, s.offsets, s.neighbours, s.hourglass_weight, s.n, s.hourglass_modulus, coefficient, k)
+        hourglass_stiffness(s.volume, s.offsets, s.neighbours, s.hourglass_weight, s.n, s.hourglass_modulus,
+                            coefficient, k)
         # Gershgorin bound of the springs' highest frequency, for each particle
         omega = np.sqrt(2.0 * np.max(k / s.mass))
         return SPRING_SAFETY * 2.0 / omega

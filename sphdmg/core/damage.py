@@ -92,22 +92,20 @@ def bond_areas(X, volume, offsets, neighbours, gradient_weight, area_scale, Linv
 
 
 @jit(inline=True)
-def _quadratic_form(s, t, x0, x1, x2):
-    """x . (s + t) . x, for any (not only symmetric) s and t."""
-    return ((s[0, 0] + t[0, 0]) * x0 * x0 + (s[1, 1] + t[1, 1]) * x1 * x1 + (s[2, 2] + t[2, 2]) * x2 * x2
-            + (s[0, 1] + s[1, 0] + t[0, 1] + t[1, 0]) * x0 * x1 + (s[0, 2] + s[2, 0] + t[0, 2] + t[2, 0]) * x0 * x2
-            + (s[1, 2] + s[2, 1] + t[1, 2] + t[2, 1]) * x1 * x2)
-
-
-@jit(inline=True)
 def _fill(q, needs, i, j, k, x, X, volume, sigma, axes, von_mises, max_principal, dJ, area):
     """The slots of q that `needs` asks for, for bond k = (i, j)."""
     if needs[0] or needs[7]:
         x0, x1, x2 = x[j, 0] - x[i, 0], x[j, 1] - x[i, 1], x[j, 2] - x[i, 2]
         rsq = x0 * x0 + x1 * x1 + x2 * x2
         if needs[0]:
-            # mean of n . sigma . n at the two ends, n = x_ij / r, over one division
-            q[Q.TRACTION] = 0.5 * _quadratic_form(sigma[i], sigma[j], x0, x1, x2) / rsq
+            # mean of n . sigma . n at the two ends, n = x_ij / r, over one division; the
+            # off-diagonal pairs are summed, so sigma need not be exactly symmetric
+            si, sj = sigma[i], sigma[j]
+            q[Q.TRACTION] = 0.5 * ((si[0, 0] + sj[0, 0]) * x0 * x0 + (si[1, 1] + sj[1, 1]) * x1 * x1
+                                   + (si[2, 2] + sj[2, 2]) * x2 * x2
+                                   + (si[0, 1] + si[1, 0] + sj[0, 1] + sj[1, 0]) * x0 * x1
+                                   + (si[0, 2] + si[2, 0] + sj[0, 2] + sj[2, 0]) * x0 * x2
+                                   + (si[1, 2] + si[2, 1] + sj[1, 2] + sj[2, 1]) * x1 * x2) / rsq
     if needs[4] or needs[7]:
         d0, d1, d2 = X[j, 0] - X[i, 0], X[j, 1] - X[i, 1], X[j, 2] - X[i, 2]
         r0 = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)

@@ -11,7 +11,6 @@ from numba import prange
 
 from sphdmg._jit import jit
 from sphdmg.core.damage import Q_SIZE, _fill
-from sphdmg.core.kinematics import CHUNK
 from sphdmg.hookspecs import Q
 
 criterion = growth = rule = None  # LAWS
@@ -27,28 +26,27 @@ def damage_bonds(first, last, p_init, needs_initiation, p_grow, needs_growth,
     one only for what the growth law reads."""
     growth_only = needs_growth & ~needs_initiation
     count = 0
-    for chunk in prange((last - first + CHUNK - 1) // CHUNK):
+    for i in prange(first, last):
         q = np.zeros(Q_SIZE)
         q[Q.DT] = dt
-        for i in range(first + chunk * CHUNK, min(last, first + (chunk + 1) * CHUNK)):
-            for k in range(offsets[i], offsets[i + 1]):
-                if damage[k] >= 1.0:
+        for k in range(offsets[i], offsets[i + 1]):
+            if damage[k] >= 1.0:
+                continue
+            j = neighbours[k]
+            # two call sites of the inlined _fill, not three: each one is compiled anew
+            needs = needs_growth if damaging[k] else needs_initiation
+            _fill(q, needs, i, j, k, x, X, volume, sigma, axes, von_mises, max_principal, dJ, area)
+            if not damaging[k]:
+                if criterion(q, p_init) < 1.0:
                     continue
-                j = neighbours[k]
-                if damaging[k]:
-                    _fill(q, needs_growth, i, j, k, x, X, volume, sigma, axes, von_mises, max_principal, dJ, area)
-                else:
-                    _fill(q, needs_initiation, i, j, k, x, X, volume, sigma, axes, von_mises, max_principal, dJ, area)
-                    if criterion(q, p_init) < 1.0:
-                        continue
-                    damaging[k] = True
-                    _fill(q, growth_only, i, j, k, x, X, volume, sigma, axes, von_mises, max_principal, dJ, area)
-                w = growth(q, p_grow, state[k], damage[k])
-                if w > damage[k]:
-                    damage[k] = min(w, 1.0)
-                    if damage[k] >= 1.0:
-                        failed[k] = True
-                        count += 1
+                damaging[k] = True
+                _fill(q, growth_only, i, j, k, x, X, volume, sigma, axes, von_mises, max_principal, dJ, area)
+            w = growth(q, p_grow, state[k], damage[k])
+            if w > damage[k]:
+                damage[k] = min(w, 1.0)
+                if damage[k] >= 1.0:
+                    failed[k] = True
+                    count += 1
     return count
 
 

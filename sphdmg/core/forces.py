@@ -91,9 +91,13 @@ def bond_forces(x, v, X, volume, density, J, sound_speed, offsets, neighbours, d
             # floored so that two particles pressed onto one point give no 0/0
             rsq = max(x0 * x0 + x1 * x1 + x2 * x2, 1e-24 * hi * hi)
             if hourglass:
-                e0 = (wi * F[i, 0, 0] + wj * F[j, 0, 0]) * d0 + (wi * F[i, 0, 1] + wj * F[j, 0, 1]) * d1 + (wi * F[i, 0, 2] + wj * F[j, 0, 2]) * d2 - x0
-                e1 = (wi * F[i, 1, 0] + wj * F[j, 1, 0]) * d0 + (wi * F[i, 1, 1] + wj * F[j, 1, 1]) * d1 + (wi * F[i, 1, 2] + wj * F[j, 1, 2]) * d2 - x1
-                e2 = (wi * F[i, 2, 0] + wj * F[j, 2, 0]) * d0 + (wi * F[i, 2, 1] + wj * F[j, 2, 1]) * d1 + (wi * F[i, 2, 2] + wj * F[j, 2, 2]) * d2 - x2
+                # what the ends' F predict for the current bond, less the bond
+                e0 = (wi * (F[i, 0, 0] * d0 + F[i, 0, 1] * d1 + F[i, 0, 2] * d2)
+                      + wj * (F[j, 0, 0] * d0 + F[j, 0, 1] * d1 + F[j, 0, 2] * d2) - x0)
+                e1 = (wi * (F[i, 1, 0] * d0 + F[i, 1, 1] * d1 + F[i, 1, 2] * d2)
+                      + wj * (F[j, 1, 0] * d0 + F[j, 1, 1] * d1 + F[j, 1, 2] * d2) - x1)
+                e2 = (wi * (F[i, 2, 0] * d0 + F[i, 2, 1] * d1 + F[i, 2, 2] * d2)
+                      + wj * (F[j, 2, 0] * d0 + F[j, 2, 1] * d1 + F[j, 2, 2] * d2) - x2)
                 # the mismatch along the bond is (e . x)/r (> 0: j sits closer than F
                 # predicts) and it pushes along x/r, so only r^2 is needed
                 stiffness = (hourglass_coefficient * 0.5 * (hourglass_modulus[i] + hourglass_modulus[j])

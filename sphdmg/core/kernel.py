@@ -1,8 +1,9 @@
 """Cubic spline kernel, eq. (4) of the paper, normalised for 1, 2 and 3 D.
 
-Bond loops call `norms` once per particle and `shape_and_slope` once per bond:
-the normalisation's power of h and the division by it then stay out of the
-loop, which is where `w` and `dw_dr` spent most of their time.
+The terms of a reference bond are computed once, at setup
+(`reference_bond_weights`). A term at the current bond length (the viscous one)
+calls `norms` once per particle and `shape_and_slope` once per bond, which keeps
+the normalisation's power of h and its division out of the bond loop.
 """
 
 import math

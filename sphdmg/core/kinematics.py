@@ -57,8 +57,9 @@ def correction(X, volume, offsets, neighbours, damage, gradient_weight, dim, n, 
 MODEL_ELASTIC, MODEL_PLASTIC_HYDRO = 0, 1
 
 
-# Particles per task of the parallel particle loops: each task allocates its
-# 3x3 scratch once, not once per particle (allocation cost as much as a bond loop).
+# Particles per task of the parallel particle loops: each task allocates its 3x3
+# scratch once. numba puts every small array on the heap, and the 7-8 a material
+# update used per particle cost about as much as the particle's bond loop.
 CHUNK = 64
 
 

@@ -12,6 +12,10 @@ from .._jit import jit
 from ..core.linalg import det3, matmul3, matmul3_at, matmul3_bt
 
 
+# Voigt index -> tensor (row, column), order 11 22 33 23 13 12
+VOIGT_ROW, VOIGT_COLUMN = (0, 1, 2, 1, 0, 0), (0, 1, 2, 2, 2, 1)
+
+
 def isotropic_stiffness(youngs_modulus: float, poisson_ratio: float) -> np.ndarray:
     E, nu = youngs_modulus, poisson_ratio
     lam = E * nu / ((1 + nu) * (1 - 2 * nu))
@@ -40,7 +44,7 @@ def svk_stress(F, R, C, P_out, sigma_out, work):
 
     R holds the material axes a, b, c as rows (global -> material), C the 6x6
     stiffness in those axes. Returns the strain energy per reference volume,
-    1/2 S : E. `work` is caller-owned (>= 5, 3, 3) scratch, so that a particle
+    1/2 S : E. `work` is caller-owned (>= 4, 3, 3) scratch, so that a particle
     loop allocates nothing.
     """
     E, RE, Em = work[0], work[1], work[2]
@@ -53,20 +57,15 @@ def svk_stress(F, R, C, P_out, sigma_out, work):
     # strain in material axes, E' = R E R^T
     matmul3(R, E, RE)
     matmul3_bt(RE, R, Em)
-    eps, sv = work[3].reshape(9), work[4].reshape(9)
-    eps[0], eps[1], eps[2] = Em[0, 0], Em[1, 1], Em[2, 2]
-    eps[3], eps[4], eps[5] = 2.0 * Em[1, 2], 2.0 * Em[0, 2], 2.0 * Em[0, 1]
+    eps = (Em[0, 0], Em[1, 1], Em[2, 2], 2.0 * Em[1, 2], 2.0 * Em[0, 2], 2.0 * Em[0, 1])
+    Sm = work[3]  # second Piola-Kirchhoff in material axes
     energy = 0.0
     for a in range(6):
-        sv[a] = 0.0
+        acc = 0.0
         for b in range(6):
-            sv[a] += C[a, b] * eps[b]
-        energy += 0.5 * sv[a] * eps[a]
-    Sm = Em  # reuse: second Piola-Kirchhoff in material axes
-    Sm[0, 0], Sm[1, 1], Sm[2, 2] = sv[0], sv[1], sv[2]
-    Sm[1, 2] = Sm[2, 1] = sv[3]
-    Sm[0, 2] = Sm[2, 0] = sv[4]
-    Sm[0, 1] = Sm[1, 0] = sv[5]
+            acc += C[a, b] * eps[b]
+        energy += 0.5 * acc * eps[a]
+        Sm[VOIGT_ROW[a], VOIGT_COLUMN[a]] = Sm[VOIGT_COLUMN[a], VOIGT_ROW[a]] = acc
     S = E  # reuse: S = R^T S' R
     matmul3_at(R, Sm, RE)
     matmul3(RE, R, S)

@@ -74,7 +74,9 @@ def update(F, Fdot, dt, prm, s, state, sigma_out, P_out, work):
     matmul3(Fdot, Finv, l)
     G = prm[SHEAR]
     trD = l[0, 0] + l[1, 1] + l[2, 2]
-    s_old[:, :] = s
+    for a in range(3):
+        for b in range(3):
+            s_old[a, b] = s[a, b]
     for a in range(3):
         for b in range(3):
             D = 0.5 * (l[a, b] + l[b, a])
