@@ -9,7 +9,6 @@ the normalisation's power of h and its division out of the bond loop.
 import math
 
 import numpy as np
-from numba import prange
 
 from .._jit import jit
 
@@ -52,7 +51,7 @@ def dw_dr(r, h, dim):
     return norms(h, dim)[1] * shape_and_slope(r / h)[1]
 
 
-@jit(parallel=True)
+@jit  # once, at setup: a parallel loop would cost more to compile than it saves
 def reference_bond_weights(X, offsets, neighbours, h, dim, n, gradient, value):
     """The kernel terms of each bond that depend on its reference length alone, with
     row i's h: gradient[k] = -dW/dr / r0, so that grad_i W_ij = gradient[k] X_ij
@@ -62,7 +61,7 @@ def reference_bond_weights(X, offsets, neighbours, h, dim, n, gradient, value):
     this spline; the correction matrix is built from the same rounded weights, so
     F stays exactly consistent."""
     with_value = len(value) > 0
-    for i in prange(n):
+    for i in range(n):
         w_norm, dw_norm = norms(h[i], dim)
         inv_h = 1.0 / h[i]
         for k in range(offsets[i], offsets[i + 1]):
