@@ -141,12 +141,13 @@ class Simulation:
         rows = np.ones(s.n, np.bool_) if rows is None else rows
         correction(s.X, s.volume, s.offsets, s.neighbours, self.damage, s.gradient_weight, s.dim, s.n, self.Linv,
                    self.supported, rows)
-        if len(self.bond_area):
-            bond_areas(s.X, s.volume, s.offsets, s.neighbours, s.gradient_weight, self._area_scale, self.Linv, rows,
-                       self.bond_area)
         if len(s.ghost_source):
             mirror_tensor(self.Linv, s.n, s.ghost_source, s.ghost_R)
             self.supported[s.n:] = self.supported[s.ghost_source]
+        if len(self.bond_area):
+            changed = np.concatenate([rows, rows[s.ghost_source]])
+            bond_areas(s.X, s.volume, s.offsets, s.neighbours, s.gradient_weight, self._area_scale, self.Linv, changed,
+                       self.bond_area)
 
     def compute_forces(self, dt: float = 0.0):
         """Forces at the current positions; rate-form materials advance their

@@ -132,3 +132,28 @@ def test_two_particles_pressed_onto_one_point_give_finite_forces():
     sim.v[0, 0] = 10.0
     sim.compute_forces()
     assert np.isfinite(sim.force).all()
+
+
+def test_both_directions_of_a_bond_grow_the_same_damage():
+    """Row i and row j each grow their own copy of bond ij; near a surface L_i and L_j
+    differ, and with |A_ij| alone the two copies drifted apart (by 0.6 in the 3D
+    flyer-plate column), so the pair forces stopped cancelling. The area is the
+    larger of the two ends', so the copies agree to the bit."""
+    size = 6 * 1e-4
+    body = {"material": "al", "spacing": 1e-4, "geometry": {"type": "box", "min": [0.0] * 3, "max": [size] * 3},
+            "velocity": {"type": "linear", "axis": 2, "from": "-20 m/s", "to": "20 m/s"},
+            "damage": {"initiation": {"law": "cochran_banner", "spall_strength": "1 Pa"},
+                       "growth": {"law": "cochran_banner", "critical_damage": "1 um"}}}
+    sim = Simulation(deck_from({
+        "title": "stretched block", "dimension": 3, "kernel": {"h_factor": 1.3}, "time": {"end": 1e-7},
+        "materials": {"al": {"model": "linear_elastic", "density": 2700, "youngs_modulus": "70 GPa",
+                             "poisson_ratio": 0.3}},
+        "bodies": {"block": body}, "output": {"file": "block.h5"}}))
+    for _ in range(20):
+        sim.step(sim.stable_dt())
+    s = sim.scene
+    partial = (sim.damage > 0.0) & (sim.damage < 1.0)
+    assert partial.sum() > 1000
+    assert np.array_equal(sim.damage, sim.damage[s.reverse])
+    momentum = (s.mass[:, None] * sim.v[: s.n]).sum(axis=0)
+    assert np.abs(momentum).max() < 1e-12 * np.abs(s.mass[:, None] * sim.v[: s.n]).sum()

@@ -74,21 +74,35 @@ def _rotate_voigt(R, s, out, at):
     out[at + 3], out[at + 4], out[at + 5] = _rotated(R, s, 1, 2), _rotated(R, s, 0, 2), _rotated(R, s, 0, 1)
 
 
+@jit(inline=True)
+def _corrected_length(Linv, p, g0, g1, g2):
+    """|Linv_p g|"""
+    a0 = Linv[p, 0, 0] * g0 + Linv[p, 0, 1] * g1 + Linv[p, 0, 2] * g2
+    a1 = Linv[p, 1, 0] * g0 + Linv[p, 1, 1] * g1 + Linv[p, 1, 2] * g2
+    a2 = Linv[p, 2, 0] * g0 + Linv[p, 2, 1] * g1 + Linv[p, 2, 2] * g2
+    return np.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
+
+
 @jit(parallel=True)
-def bond_areas(X, volume, offsets, neighbours, gradient_weight, area_scale, Linv, rows, area):
-    """Q.AREA of every bond of the particles flagged in `rows`: |A_ij| R_d with the
-    current L_i^-1 (it changes only where the bond set does)."""
-    for i in prange(len(rows)):
-        if not rows[i]:
-            continue
+def bond_areas(X, volume, offsets, neighbours, gradient_weight, area_scale, Linv, changed, area):
+    """Q.AREA of the bonds with an end flagged in `changed` (ghosts included): R_d times
+    the larger of |A_ij| and |A_ji|, with the current L^-1 of both ends (it changes only
+    where the bond set does). Both rows of a pair get the same area to the bit, so a law
+    that grows damage from it grows w_ij and w_ji alike and the pair forces keep
+    cancelling; with |A_ij| alone the two directions of a bond at the 3D flyer plate's
+    spall plane differed by up to 0.6 in damage. Of the symmetric choices, the larger
+    area keeps the 1D flyer plate's broken-bond count independent of the time step (19
+    at CFL 0.3 and 0.15; the mean gave 19 and 21) and the 3D column's energy within
+    2.1 % (the smaller area: 7.8 %). docs/decisions.md"""
+    for i in prange(len(offsets) - 1):
         for k in range(offsets[i], offsets[i + 1]):
             j = neighbours[k]
+            if not (changed[i] or changed[j]):
+                continue
             s = volume[i] * volume[j] * gradient_weight[k]
             g0, g1, g2 = s * (X[j, 0] - X[i, 0]), s * (X[j, 1] - X[i, 1]), s * (X[j, 2] - X[i, 2])
-            a0 = Linv[i, 0, 0] * g0 + Linv[i, 0, 1] * g1 + Linv[i, 0, 2] * g2
-            a1 = Linv[i, 1, 0] * g0 + Linv[i, 1, 1] * g1 + Linv[i, 1, 2] * g2
-            a2 = Linv[i, 2, 0] * g0 + Linv[i, 2, 1] * g1 + Linv[i, 2, 2] * g2
-            area[k] = area_scale * np.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
+            area[k] = area_scale * max(_corrected_length(Linv, i, g0, g1, g2),
+                                       _corrected_length(Linv, j, g0, g1, g2))
 
 
 @jit(inline=True)
