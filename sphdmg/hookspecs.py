@@ -57,7 +57,8 @@ class Q(IntEnum):
     STRESS_J = 9  # 6 slots: stress of j in i's material axes
     DIRECTION = 15  # 3 slots: reference bond direction X_ij / |X_ij| in i's material axes
     VOLUME_INCREMENT = 18  # dV_ij of this step, 1/2 (V0_i dJ_i + V0_j dJ_j) (eq. 23)
-    # |A_ij| = V_i V_j |L_i^-1 grad W_ij| in the reference configuration (eq. 15), times the
+    # |A_ij| = V_i V_j |L_i^-1 grad W_ij| in the reference configuration (eq. 15), the larger
+    # of |A_ij| and |A_ji| so that both copies of a bond read the same value, times the
     # lattice factor R_d (1 in 1D; core.damage.lattice_area_scale) so that a volume over
     # this area is the same opening length in 1, 2 and 3 D
     AREA = 19
