@@ -57,6 +57,24 @@ def correction(X, volume, offsets, neighbours, damage, gradient_weight, dim, n, 
 MODEL_ELASTIC, MODEL_PLASTIC_HYDRO = 0, 1
 
 
+ZERO_3X3 = (0.0,) * 9
+
+
+@jit(inline=True)
+def _add_outer(A, u0, u1, u2, g0, g1, g2):
+    """A + u (x) g, a 3x3 held as a 9-tuple (row-major) so that it stays in registers."""
+    return (A[0] + u0 * g0, A[1] + u0 * g1, A[2] + u0 * g2,
+            A[3] + u1 * g0, A[4] + u1 * g1, A[5] + u1 * g2,
+            A[6] + u2 * g0, A[7] + u2 * g1, A[8] + u2 * g2)
+
+
+@jit(inline=True)
+def _store(A, out):
+    for a in range(3):
+        for b in range(3):
+            out[a, b] = A[3 * a + b]
+
+
 # Particles per task of the parallel particle loops: each task allocates its 3x3
 # scratch once. numba puts every small array on the heap, and the 7-8 a material
 # update used per particle cost about as much as the particle's bond loop.
@@ -76,38 +94,17 @@ def deformation_and_stress(x, v, X, volume, offsets, neighbours, damage, gradien
         Fr, Fdot, P, material_work = work[0], work[1], work[2], work[3:]
         for i in range(chunk * CHUNK, min(n, (chunk + 1) * CHUNK)):
             # sum_j (x_j - x_i) (x) V_j grad W_ij, and the same with v for the rate
-            a00 = a01 = a02 = a10 = a11 = a12 = a20 = a21 = a22 = 0.0
-            b00 = b01 = b02 = b10 = b11 = b12 = b20 = b21 = b22 = 0.0
+            Fx = Fv = ZERO_3X3
             for k in range(offsets[i], offsets[i + 1]):
                 if damage[k] >= 1.0:
                     continue
                 j = neighbours[k]
                 s = volume[j] * gradient_weight[k]
                 g0, g1, g2 = s * (X[j, 0] - X[i, 0]), s * (X[j, 1] - X[i, 1]), s * (X[j, 2] - X[i, 2])
-                u0, u1, u2 = x[j, 0] - x[i, 0], x[j, 1] - x[i, 1], x[j, 2] - x[i, 2]
-                a00 += u0 * g0
-                a01 += u0 * g1
-                a02 += u0 * g2
-                a10 += u1 * g0
-                a11 += u1 * g1
-                a12 += u1 * g2
-                a20 += u2 * g0
-                a21 += u2 * g1
-                a22 += u2 * g2
+                Fx = _add_outer(Fx, x[j, 0] - x[i, 0], x[j, 1] - x[i, 1], x[j, 2] - x[i, 2], g0, g1, g2)
                 if need_rate:
-                    u0, u1, u2 = v[j, 0] - v[i, 0], v[j, 1] - v[i, 1], v[j, 2] - v[i, 2]
-                    b00 += u0 * g0
-                    b01 += u0 * g1
-                    b02 += u0 * g2
-                    b10 += u1 * g0
-                    b11 += u1 * g1
-                    b12 += u1 * g2
-                    b20 += u2 * g0
-                    b21 += u2 * g1
-                    b22 += u2 * g2
-            Fr[0, 0], Fr[0, 1], Fr[0, 2] = a00, a01, a02
-            Fr[1, 0], Fr[1, 1], Fr[1, 2] = a10, a11, a12
-            Fr[2, 0], Fr[2, 1], Fr[2, 2] = a20, a21, a22
+                    Fv = _add_outer(Fv, v[j, 0] - v[i, 0], v[j, 1] - v[i, 1], v[j, 2] - v[i, 2], g0, g1, g2)
+            _store(Fx, Fr)
             Fi = F[i]
             matmul3_bt(Fr, Linv[i], Fi)
             for a in range(dim, 3):
@@ -122,9 +119,7 @@ def deformation_and_stress(x, v, X, volume, offsets, neighbours, damage, gradien
                 continue
             mat = material[i]
             if model[mat] == MODEL_PLASTIC_HYDRO:
-                Fr[0, 0], Fr[0, 1], Fr[0, 2] = b00, b01, b02
-                Fr[1, 0], Fr[1, 1], Fr[1, 2] = b10, b11, b12
-                Fr[2, 0], Fr[2, 1], Fr[2, 2] = b20, b21, b22
+                _store(Fv, Fr)
                 matmul3_bt(Fr, Linv[i], Fdot)
                 stored_energy[i] = plastic_hydro_update(Fi, Fdot, dt, params[mat], deviator[i], state[i], sigma[i], P,
                                                         material_work)
