@@ -74,7 +74,7 @@ def bond_forces(x, v, X, volume, density, J, sound_speed, offsets, neighbours, d
             f0 += intact * t0
             f1 += intact * t1
             f2 += intact * t2
-            if withheld:
+            if withheld and damage[k] > 0.0:
                 w0 += damage[k] * t0
                 w1 += damage[k] * t1
                 w2 += damage[k] * t2
