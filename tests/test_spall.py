@@ -98,9 +98,9 @@ def test_3d_column_comes_apart_without_blowing_up(spacing):
     bounded stress and energy. Particles that lose their support leave their bonds
     (debris meets its neighbours through contact); while they stayed bonded, the
     50 um column's rubble gained energy from 4.5 us on and reached 100 GPa at 5.5 us.
-    Measured: energy +2.8 % (100 um) and +3.6 % (50 um) over the run, the gain coming
-    while bonds damage (their forces fall by (1 - w), the stored energy does not);
-    largest stress at the end 0.4 GPa."""
+    Measured at 100 um: energy +2.1 % over the run, all of it in steps where bonds
+    break (contact springs that start compressed, F jumping as L loses bonds; see
+    docs/decisions.md); largest stress at the end 0.4 GPa at 50 um."""
     _, three = flyer_plate_pair(spacing)
     r = run(deck_from(three), write=False, progress=False)
     sim = r.state

@@ -65,8 +65,8 @@ def bond_forces(x, v, X, volume, density, J, sound_speed, offsets, neighbours, d
                 continue
             j = neighbours[k]
             d0, d1, d2 = X[j, 0] - X[i, 0], X[j, 1] - X[i, 1], X[j, 2] - X[i, 2]
-            VV = intact * Vi * volume[j]
-            s = Vi * volume[j] * gradient_weight[k]
+            VV = Vi * volume[j]
+            s = VV * gradient_weight[k]
             g0, g1, g2 = s * d0, s * d1, s * d2
             t0 = (M[i, 0, 0] + M[j, 0, 0]) * g0 + (M[i, 0, 1] + M[j, 0, 1]) * g1 + (M[i, 0, 2] + M[j, 0, 2]) * g2
             t1 = (M[i, 1, 0] + M[j, 1, 0]) * g0 + (M[i, 1, 1] + M[j, 1, 1]) * g1 + (M[i, 1, 2] + M[j, 1, 2]) * g2
@@ -101,7 +101,7 @@ def bond_forces(x, v, X, volume, density, J, sound_speed, offsets, neighbours, d
                 # the mismatch along the bond is (e . x)/r (> 0: j sits closer than F
                 # predicts) and it pushes along x/r, so only r^2 is needed
                 stiffness = (hourglass_coefficient * 0.5 * (hourglass_modulus[i] + hourglass_modulus[j])
-                             * VV * hourglass_weight[k])
+                             * intact * VV * hourglass_weight[k])
                 c = -stiffness * (e0 * x0 + e1 * x1 + e2 * x2) / rsq
                 q0 += c * x0
                 q1 += c * x1

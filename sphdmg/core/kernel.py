@@ -42,11 +42,6 @@ def shape_and_slope(q):
 
 
 @jit
-def w(r, h, dim):
-    return norms(h, dim)[0] * shape_and_slope(r / h)[0]
-
-
-@jit
 def dw_dr(r, h, dim):
     return norms(h, dim)[1] * shape_and_slope(r / h)[1]
 
