@@ -13,6 +13,7 @@ from typing import Literal
 import numpy as np
 from pydantic import Field
 
+from sphdmg.core.powers import two_thirds_power
 from sphdmg.hookspecs import Config, GrowthLaw, InitiationCriterion, Q, hookimpl, jit, quantity
 
 
@@ -41,10 +42,8 @@ def accumulated_opening(q, params, state, damage):
     relative_opening = state[0] / (q[Q.AREA] * params[0])
     if relative_opening >= 1.0:
         return 1.0
-    # x^(2/3) as cbrt(x)^2: a bond that opens every step spends most of the stage here,
-    # and pow() takes 18.6 ns where cbrt takes 10.5
-    c = np.cbrt(relative_opening)
-    return c * c
+    # not ** or np.cbrt: a bond that opens every step would spend most of the stage in libm
+    return two_thirds_power(relative_opening)
 
 
 @hookimpl

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from sphdmg.core.damage import NEEDS
+from sphdmg.core.damage import needs_mask
 from sphdmg.core.drivers import drivers
 from sphdmg.hookspecs import jit
 from sphdmg.registry import get_registry
@@ -62,7 +62,7 @@ def test_kernels_defined_in_a_function_still_drive_damage():
     X = np.array([[0.0, 0, 0], [1e-3, 0, 0]])
     offsets, neighbours = np.array([0, 1, 2]), np.array([1, 0])
     damage, damaging, failed = np.zeros(2), np.zeros(2, np.bool_), np.zeros(2, np.bool_)
-    nothing = np.zeros(len(NEEDS), np.bool_)
+    nothing = needs_mask([])
     sigma = np.zeros((2, 3, 3))
     axes = np.ascontiguousarray(np.broadcast_to(np.eye(3), (2, 3, 3)))
     for expected in (0.5, 1.0):

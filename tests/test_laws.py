@@ -11,7 +11,7 @@ import math
 import numpy as np
 import pytest
 
-from sphdmg.core.damage import NEEDS, particle_measures, symmetrise
+from sphdmg.core.damage import needs_mask, particle_measures, symmetrise
 from sphdmg.core.drivers import drivers
 from sphdmg.hookspecs import Q
 from sphdmg.registry import get_registry
@@ -327,10 +327,10 @@ def test_chang_chang_in_the_damage_stage_owner_and_symmetrisation():
     sigma[:] = 1.1 * XT * np.outer(a, a)
     axes = np.ascontiguousarray(np.broadcast_to(R, (2, 3, 3)))
     offsets, neighbours, reverse = np.array([0, 1, 2]), np.array([1, 0]), np.array([1, 0])
-    needs = np.array([k in ("material_stress", "material_direction") for k in NEEDS])
+    needs = needs_mask(["material_stress", "material_direction"])
     damage, damaging, failed = np.zeros(2), np.zeros(2, np.bool_), np.zeros(2, np.bool_)
     state = np.zeros((2, 1))
-    nothing = np.zeros(len(NEEDS), np.bool_)
+    nothing = needs_mask([])
     driver = drivers(crit, grow)
     count = driver.damage_bonds(0, 2, p_init, needs, p_grow, nothing, X.copy(), X, np.full(2, 1e-9), offsets,
                                 neighbours, sigma, axes, np.zeros(2), np.zeros(2), np.zeros(2), np.zeros(0), 1e-9,

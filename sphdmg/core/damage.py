@@ -17,9 +17,13 @@ from .linalg import symmetric_eigen_extremes
 
 Q_SIZE = int(Q.SIZE)
 
-# order of the `needs` flags the drivers take (DESIGN §4 bond quantities)
+# the bond quantities a law can ask for (DESIGN §4), and the bit of each in the masks
+# `_fill` takes: a driver picks one of two masks per bond, and picking between flag
+# arrays instead costs a reference count each time (3.5 ns a bond)
 NEEDS = ("traction", "von_mises", "max_principal", "material_stress", "material_direction",
          "volume_increment", "area", "stretch")
+(NEED_TRACTION, NEED_VON_MISES, NEED_MAX_PRINCIPAL, NEED_MATERIAL_STRESS, NEED_MATERIAL_DIRECTION,
+ NEED_VOLUME_INCREMENT, NEED_AREA, NEED_STRETCH) = (1 << b for b in range(len(NEEDS)))
 
 
 def lattice_area_scale(dim: int, h_factor: float) -> float:
@@ -105,13 +109,18 @@ def bond_areas(X, volume, offsets, neighbours, gradient_weight, area_scale, Linv
                                        _corrected_length(Linv, j, g0, g1, g2))
 
 
+def needs_mask(quantities) -> int:
+    """The NEED_ bits of these quantity names."""
+    return sum(1 << NEEDS.index(q) for q in set(quantities))
+
+
 @jit(inline=True)
 def _fill(q, needs, i, j, k, x, X, volume, sigma, axes, von_mises, max_principal, dJ, area):
-    """The slots of q that `needs` asks for, for bond k = (i, j)."""
-    if needs[0] or needs[7]:
+    """The slots of q that the NEED_ bits in `needs` ask for, for bond k = (i, j)."""
+    if needs & (NEED_TRACTION | NEED_STRETCH):
         x0, x1, x2 = x[j, 0] - x[i, 0], x[j, 1] - x[i, 1], x[j, 2] - x[i, 2]
         rsq = x0 * x0 + x1 * x1 + x2 * x2
-        if needs[0]:
+        if needs & NEED_TRACTION:
             # mean of n . sigma . n at the two ends, n = x_ij / r, over one division; the
             # off-diagonal pairs are summed, so sigma need not be exactly symmetric
             si, sj = sigma[i], sigma[j]
@@ -120,25 +129,25 @@ def _fill(q, needs, i, j, k, x, X, volume, sigma, axes, von_mises, max_principal
                                    + (si[0, 1] + si[1, 0] + sj[0, 1] + sj[1, 0]) * x0 * x1
                                    + (si[0, 2] + si[2, 0] + sj[0, 2] + sj[2, 0]) * x0 * x2
                                    + (si[1, 2] + si[2, 1] + sj[1, 2] + sj[2, 1]) * x1 * x2) / rsq
-    if needs[4] or needs[7]:
+    if needs & (NEED_MATERIAL_DIRECTION | NEED_STRETCH):
         d0, d1, d2 = X[j, 0] - X[i, 0], X[j, 1] - X[i, 1], X[j, 2] - X[i, 2]
         r0 = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
-        if needs[7]:
+        if needs & NEED_STRETCH:
             q[Q.STRETCH] = np.sqrt(rsq) / r0 - 1.0
-    if needs[1]:
+    if needs & NEED_VON_MISES:
         q[Q.VON_MISES] = 0.5 * (von_mises[i] + von_mises[j])
-    if needs[2]:
+    if needs & NEED_MAX_PRINCIPAL:
         q[Q.MAX_PRINCIPAL] = 0.5 * (max_principal[i] + max_principal[j])
-    R = axes[i]
-    if needs[3]:
-        _rotate_voigt(R, sigma[i], q, Q.STRESS_I)
-        _rotate_voigt(R, sigma[j], q, Q.STRESS_J)
-    if needs[4]:
+    if needs & NEED_MATERIAL_STRESS:
+        _rotate_voigt(axes[i], sigma[i], q, Q.STRESS_I)
+        _rotate_voigt(axes[i], sigma[j], q, Q.STRESS_J)
+    if needs & NEED_MATERIAL_DIRECTION:
+        R = axes[i]
         for a in range(3):
             q[Q.DIRECTION + a] = (R[a, 0] * d0 + R[a, 1] * d1 + R[a, 2] * d2) / r0
-    if needs[5]:
+    if needs & NEED_VOLUME_INCREMENT:
         q[Q.VOLUME_INCREMENT] = 0.5 * (volume[i] * dJ[i] + volume[j] * dJ[j])
-    if needs[6]:
+    if needs & NEED_AREA:
         q[Q.AREA] = area[k]
 
 

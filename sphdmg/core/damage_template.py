@@ -3,7 +3,9 @@
 This file is a template: `core.drivers` copies it with the line marked LAWS
 replaced by imports of a body's kernels, so that `criterion`, `growth` and
 `rule` are module globals numba compiles in (and caches), not arguments that
-make every process compile again. Each particle loop writes only its own row.
+make every process compile again. The criterion and the growth law are inlined
+into the bond loop (`inlined`): called, they cost 4 ns a bond for passing the
+quantity row and the bond's state view. Each particle loop writes only its own row.
 """
 
 import numpy as np
@@ -12,6 +14,12 @@ from numba import prange
 from sphdmg._jit import jit
 from sphdmg.core.damage import Q_SIZE, _fill
 from sphdmg.hookspecs import Q
+
+
+def inlined(kernel):
+    """The kernel's Python function, compiled into its caller."""
+    return jit(inline=True)(getattr(kernel, "py_func", kernel))
+
 
 criterion = growth = rule = None  # LAWS
 
@@ -23,7 +31,7 @@ def damage_bonds(first, last, p_init, needs_initiation, p_grow, needs_growth,
     """Initiation and growth for the bonds of particles first..last-1; marks in
     `failed` the bonds that reach damage 1 in this step and returns how many.
     A bond not yet damaging pays only for what the criterion reads; a damaging
-    one only for what the growth law reads."""
+    one only for what the growth law reads (the needs are core.damage.NEED_ bits)."""
     growth_only = needs_growth & ~needs_initiation
     count = 0
     for i in prange(first, last):

@@ -27,8 +27,8 @@ import numba
 
 _HERE = Path(__file__).resolve().parent
 TEMPLATE = _HERE / "damage_template.py"
-_COMPILED_FROM = (TEMPLATE, _HERE / "damage.py", _HERE / "kernel.py", _HERE.parent / "hookspecs.py",
-                  _HERE.parent / "_jit.py")
+_COMPILED_FROM = (TEMPLATE, _HERE / "damage.py", _HERE / "kernel.py", _HERE / "powers.py", _HERE / "linalg.py",
+                  _HERE.parent / "hookspecs.py", _HERE.parent / "_jit.py")
 _LAWS_LINE = "criterion = growth = rule = None  # LAWS"
 _loaded: dict[str, ModuleType] = {}
 _scratch: Path | None = None
@@ -65,9 +65,12 @@ def drivers(criterion, growth, rule=None) -> ModuleType:
     kernels = {"criterion": criterion, "growth": growth, "rule": rule}
     paths = {role: _import_path(k) for role, k in kernels.items() if k is not None}
     importable = all(p is not None for p in paths.values())
-    header = "\n".join(f"from {m} import {n} as {role}" for role, (m, n) in paths.items()) if importable else _LAWS_LINE
-    if importable and rule is None:
-        header += "\nrule = None"
+    header = _LAWS_LINE
+    if importable:
+        header = "\n".join(f"from {m} import {n} as {role}" for role, (m, n) in paths.items())
+        header += "\ncriterion, growth = inlined(criterion), inlined(growth)"
+        if rule is None:
+            header += "\nrule = None"
     source = TEMPLATE.read_text().replace(_LAWS_LINE, header)
     digest = hashlib.sha1(source.encode())
     for path in _COMPILED_FROM:
@@ -93,8 +96,7 @@ def drivers(criterion, growth, rule=None) -> ModuleType:
     sys.modules[name] = module
     spec.loader.exec_module(module)
     if not importable:  # numba reads globals when it compiles, on the first call
-        for role, k in kernels.items():
-            setattr(module, role, k)
+        module.criterion, module.growth, module.rule = module.inlined(criterion), module.inlined(growth), rule
     _loaded[name] = module
     return module
 

@@ -12,7 +12,7 @@ from typing import Callable
 
 import numpy as np
 
-from ..core.damage import NEEDS
+from ..core.damage import needs_mask
 from ..core.drivers import drivers
 from ..registry import get_registry
 
@@ -27,13 +27,13 @@ class BodyDamage:
     growth_params: np.ndarray
     rule: Callable | None
     rule_params: np.ndarray
-    needs_initiation: np.ndarray  # bool per entry of core.damage.NEEDS
-    needs_growth: np.ndarray
+    needs_initiation: int  # core.damage.NEED_ bits
+    needs_growth: int
     state_size: int
     driver: ModuleType  # damage_bonds and visibility_bonds compiled with these kernels (core.drivers)
 
     def needs(self, quantity: str) -> bool:
-        return bool(self.needs_initiation[NEEDS.index(quantity)] or self.needs_growth[NEEDS.index(quantity)])
+        return bool((self.needs_initiation | self.needs_growth) & needs_mask([quantity]))
 
 
 def compile_damage(deck, scene) -> list[BodyDamage]:
@@ -55,7 +55,6 @@ def compile_damage(deck, scene) -> list[BodyDamage]:
             rule, p_rule = registry.laws("visibility")[damage.visibility.rule].law.compile(damage.visibility)
         out.append(BodyDamage(int(rows[0]), int(rows[-1]) + 1, criterion, np.asarray(p_init, float), grow,
                               np.asarray(p_grow, float), rule, np.asarray(p_rule, float),
-                              np.array([q in initiation.needs for q in NEEDS]),
-                              np.array([q in growth.needs for q in NEEDS]), growth.state_size,
+                              needs_mask(initiation.needs), needs_mask(growth.needs), growth.state_size,
                               drivers(criterion, grow, rule)))
     return out
