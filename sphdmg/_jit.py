@@ -12,7 +12,39 @@ import os
 # step slows down 10-30 x. A user who wants spinning can still set it.
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
+import types  # noqa: E402
+
 import numba  # noqa: E402
+
+
+# Below this many bonds a step is a few microseconds of work per kernel, and waking
+# a second thread for each of a dozen kernels costs more than it saves (the 1D flyer
+# plate runs 1.7 x faster on one thread).
+SERIAL_BELOW_BONDS = 20_000
+
+
+class ThreadedKernel:
+    """A prange kernel built twice, for threads and without. On one thread the
+    serial build runs: it does the same work, and compiles in half the time (the
+    1D flyer plate's cold start: 27.5 s with every kernel threaded, 14.4 s
+    serial), because numba outlines and compiles every prange loop on its own.
+    Each build compiles on its first call only, so a run pays for the one it uses.
+    Particle loops write only their own rows, so both give the same numbers."""
+
+    def __init__(self, f, **options):
+        self.threaded = numba.njit(parallel=True, **options)(f)
+        # a copy under another name: numba's disk cache files a function under its
+        # name and line, not under its parallel flag, and the builds would swap
+        twin = types.FunctionType(f.__code__, f.__globals__, f.__name__, f.__defaults__, f.__closure__)
+        twin.__qualname__ = f"{f.__qualname__}__serial"
+        twin.__doc__ = f.__doc__
+        self.serial = numba.njit(parallel=False, **options)(twin)
+        self.py_func = f
+        self.__doc__ = f.__doc__
+        self.__name__ = f.__name__
+
+    def __call__(self, *args):
+        return (self.serial if numba.get_num_threads() == 1 else self.threaded)(*args)
 
 
 def jit(fn=None, *, parallel: bool = False, cache: bool = True, inline: bool = False):
@@ -20,10 +52,11 @@ def jit(fn=None, *, parallel: bool = False, cache: bool = True, inline: bool = F
     0.68 keys such specialisations by the kernel's address, so the disk cache never
     hits and its pickling can fail ("underlying object has vanished").
     ``inline=True`` for helpers with many array arguments called in a bond loop:
-    LLVM leaves such calls in place, and passing the arrays costs more than the work."""
+    LLVM leaves such calls in place, and passing the arrays costs more than the work.
+    ``parallel=True`` gives a ThreadedKernel, callable from Python only."""
 
     def wrap(f):
-        return numba.njit(cache=cache, fastmath=False, parallel=parallel, error_model="numpy",
-                          inline="always" if inline else "never")(f)
+        options = dict(cache=cache, fastmath=False, error_model="numpy", inline="always" if inline else "never")
+        return ThreadedKernel(f, **options) if parallel else numba.njit(**options)(f)
 
     return wrap(fn) if fn is not None else wrap

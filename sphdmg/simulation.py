@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ._jit import SERIAL_BELOW_BONDS
 from .core.boundaries import impose_velocity, mirror_kinematics, mirror_tensor
 from .core.contact import contact_forces
 from .core.damage import bond_areas, detach, lattice_area_scale, particle_measures, rows_with, symmetrise
@@ -433,12 +434,6 @@ def _resume(sim: Simulation, source: Path, path: Path, gauge_hist: dict, energy_
     return e0
 
 
-# Below this many bonds a step is a few microseconds of work per kernel, and waking
-# a second thread for each of a dozen kernels costs more than it saves (the 1D flyer
-# plate runs 1.7 x faster on one thread).
-SERIAL_BELOW_BONDS = 20_000
-
-
 def run(deck: Deck, output: str | Path | None = None, progress: bool = True, stream=sys.stderr,
         write: bool = True, restart: str | Path | None = None, profile: bool = False,
         threads: int | None = None) -> Result:
@@ -453,13 +448,17 @@ def run(deck: Deck, output: str | Path | None = None, progress: bool = True, str
     from .io.progress import Progress
 
     started = wallclock.perf_counter()
-    sim = Simulation(deck, profile=profile)
-    s = sim.scene
+    s = build_scene(deck)
     threads_before = numba.get_num_threads()
     if threads is not None:
         numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))
     elif s.n_bonds < SERIAL_BELOW_BONDS:
-        numba.set_num_threads(1)
+        numba.set_num_threads(1)  # before the Simulation: its first forces compile the kernels it will use
+    try:
+        sim = Simulation(deck, s, profile=profile)
+    except BaseException:
+        numba.set_num_threads(threads_before)
+        raise
     end = deck.time.end
     every = deck.output.every or end / 20.0
     path = Path(output or deck.output.file)

@@ -19,7 +19,8 @@ from sphdmg.simulation import Simulation
 sim = Simulation(load_deck("examples/flyer_plate_1d.json", ["time.end=1 ns"]))
 sim.step(sim.stable_dt())
 driver = sim.damage_laws[0].driver
-print(json.dumps({"file": driver.__file__, "hits": sum(driver.damage_bonds.stats.cache_hits.values())}))
+builds = (driver.damage_bonds.serial, driver.damage_bonds.threaded)
+print(json.dumps({"file": driver.__file__, "hits": sum(sum(b.stats.cache_hits.values()) for b in builds)}))
 """
 
 

@@ -8,7 +8,10 @@ particles and 10^8 bonds needs no more memory than the bond array itself
 import numpy as np
 from numba import prange
 
-from .._jit import jit
+from .._jit import SERIAL_BELOW_BONDS, jit
+
+# particles below which the search runs serial: milliseconds of work either way
+SERIAL_SEARCH_BELOW = 2000
 
 
 @jit(parallel=True)
@@ -67,10 +70,13 @@ def reference_bonds(X: np.ndarray, h: np.ndarray, body: np.ndarray, n: int) -> t
     X = np.ascontiguousarray(X, dtype=np.float64)
     body = np.ascontiguousarray(body)
     offsets = np.zeros(n + 1, np.int64)
-    _scan(X, radius, body, n, lo, cell, dims, start, order, False, offsets, np.empty(0, np.int32), counts)
+    # the scene's thread count is decided from its bond count, which this finds:
+    # a small scene should not compile the threaded search just to learn it is small
+    scan = _scan.serial if n < SERIAL_SEARCH_BELOW else _scan
+    scan(X, radius, body, n, lo, cell, dims, start, order, False, offsets, np.empty(0, np.int32), counts)
     np.cumsum(counts, out=offsets[1:])
     neighbours = np.empty(offsets[-1], np.int32)
-    _scan(X, radius, body, n, lo, cell, dims, start, order, True, offsets, neighbours, counts)
+    scan(X, radius, body, n, lo, cell, dims, start, order, True, offsets, neighbours, counts)
     return offsets, neighbours
 
 
@@ -95,5 +101,5 @@ def _reverse_rows(offsets, neighbours, n, reverse):
 def reverse_bonds(offsets: np.ndarray, neighbours: np.ndarray, n: int) -> np.ndarray:
     """For bond ij the index of bond ji, -1 where j is a ghost."""
     reverse = np.empty(len(neighbours), np.int32)
-    _reverse_rows(offsets, neighbours, n, reverse)
+    (_reverse_rows.serial if len(neighbours) < SERIAL_BELOW_BONDS else _reverse_rows)(offsets, neighbours, n, reverse)
     return reverse
