@@ -17,19 +17,36 @@ import types  # noqa: E402
 import numba  # noqa: E402
 
 
-# Below this many bonds a step is a few microseconds of work per kernel, and waking
-# a second thread for each of a dozen kernels costs more than it saves (the 1D flyer
-# plate runs 1.7 x faster on one thread).
+# Below this many bonds a step is a few microseconds of work per kernel: waking a
+# second thread for each of a dozen kernels costs more than it saves (the 1D flyer
+# plate runs 1.7 x faster on one thread), and the kernels' compile time is most of
+# the run, so such scenes run the serial builds (ThreadedKernel).
 SERIAL_BELOW_BONDS = 20_000
+
+_serial_builds = False
+
+
+def use_serial_builds(on: bool):
+    """Whether ThreadedKernels run their serial builds from now on; a Simulation sets
+    it from its bond count. Both builds give the same numbers, so a process that
+    steps a small and a large scene in turn only runs one of them slower."""
+    global _serial_builds
+    _serial_builds = bool(on)
 
 
 class ThreadedKernel:
-    """A prange kernel built twice, for threads and without. On one thread the
-    serial build runs: it does the same work, and compiles in half the time (the
-    1D flyer plate's cold start: 27.5 s with every kernel threaded, 14.4 s
-    serial), because numba outlines and compiles every prange loop on its own.
-    Each build compiles on its first call only, so a run pays for the one it uses.
-    Particle loops write only their own rows, so both give the same numbers."""
+    """A prange kernel built twice, threaded and serial, each compiled on its first
+    call, so a run pays for the one it uses.
+
+    The serial build compiles in half the time, because numba outlines and compiles
+    every prange loop on its own: the 1D flyer plate's cold start is 27.5 s with
+    threaded builds, 14.4 s with serial ones. But the threaded build is the faster
+    code, even on one thread (the 24^3 bench scene: 46 against 138 ns a bond-step):
+    numba's parfor pipeline drops the reference counting the serial build keeps
+    around inlined helpers that take arrays, 93 of the serial build's 138 ns in the
+    damage driver. So small scenes run the serial builds and large ones the
+    threaded builds, whatever the thread count. Particle loops write only their own
+    rows, so the two give the same numbers (tests/test_threads.py)."""
 
     def __init__(self, f, **options):
         self.threaded = numba.njit(parallel=True, **options)(f)
@@ -44,7 +61,7 @@ class ThreadedKernel:
         self.__name__ = f.__name__
 
     def __call__(self, *args):
-        return (self.serial if numba.get_num_threads() == 1 else self.threaded)(*args)
+        return (self.serial if _serial_builds else self.threaded)(*args)
 
 
 def jit(fn=None, *, parallel: bool = False, cache: bool = True, inline: bool = False):

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ._jit import SERIAL_BELOW_BONDS
+from ._jit import SERIAL_BELOW_BONDS, use_serial_builds
 from .core.boundaries import impose_velocity, mirror_kinematics, mirror_tensor
 from .core.contact import contact_forces
 from .core.damage import bond_areas, detach, lattice_area_scale, particle_measures, rows_with, symmetrise
@@ -67,6 +67,7 @@ class Simulation:
         self.profile: dict[str, float] | None = {} if profile else None
         self._last_tick = wallclock.perf_counter()
         self.scene = s = scene or build_scene(deck)
+        use_serial_builds(s.n_bonds < SERIAL_BELOW_BONDS)  # before the first forces compile the kernels
         nt, n = s.n_total, s.n
         self.x = s.X.copy()
         self.v = np.zeros((nt, 3))
@@ -453,7 +454,7 @@ def run(deck: Deck, output: str | Path | None = None, progress: bool = True, str
     if threads is not None:
         numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))
     elif s.n_bonds < SERIAL_BELOW_BONDS:
-        numba.set_num_threads(1)  # before the Simulation: its first forces compile the kernels it will use
+        numba.set_num_threads(1)
     try:
         sim = Simulation(deck, s, profile=profile)
     except BaseException:

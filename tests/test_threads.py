@@ -1,5 +1,5 @@
 """The serial and the threaded build of every kernel (sphdmg._jit.ThreadedKernel)
-step a scene alike: one thread runs the serial build, two the threaded one."""
+step a scene alike, on one thread and on two."""
 
 import numba
 import numpy as np
@@ -32,7 +32,8 @@ def _cracking_block():
         "contact": [{"bodies": ["block", "slab"]}], "output": {"file": "threads.h5"}})
 
 
-def _steps(threads, count=40):
+def _steps(monkeypatch, serial_below_bonds, threads, count=40):
+    monkeypatch.setattr("sphdmg.simulation.SERIAL_BELOW_BONDS", serial_below_bonds)
     before = numba.get_num_threads()
     numba.set_num_threads(threads)
     try:
@@ -45,8 +46,8 @@ def _steps(threads, count=40):
 
 
 @pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="numba has one thread here")
-def test_serial_and_threaded_builds_step_alike():
-    serial, threaded = _steps(1), _steps(2)
+def test_serial_and_threaded_builds_step_alike(monkeypatch):
+    serial, threaded = _steps(monkeypatch, 10**9, 1), _steps(monkeypatch, 0, 2)
     broken, growing = (serial.damage >= 1.0).sum(), ((serial.damage > 0) & (serial.damage < 1)).sum()
     assert broken > 0 and growing > 0, "the scene must grow and break bonds to cover the damage stage"
     assert (threaded.damage == serial.damage).all()

@@ -70,9 +70,9 @@ def reference_bonds(X: np.ndarray, h: np.ndarray, body: np.ndarray, n: int) -> t
     X = np.ascontiguousarray(X, dtype=np.float64)
     body = np.ascontiguousarray(body)
     offsets = np.zeros(n + 1, np.int64)
-    # the scene's thread count is decided from its bond count, which this finds:
-    # a small scene should not compile the threaded search just to learn it is small
-    scan = _scan.serial if n < SERIAL_SEARCH_BELOW else _scan
+    # the scene's builds are chosen from its bond count, which this finds: a small
+    # scene should not compile the threaded search just to learn that it is small
+    scan = _scan.serial if n < SERIAL_SEARCH_BELOW else _scan.threaded
     scan(X, radius, body, n, lo, cell, dims, start, order, False, offsets, np.empty(0, np.int32), counts)
     np.cumsum(counts, out=offsets[1:])
     neighbours = np.empty(offsets[-1], np.int32)
@@ -101,5 +101,6 @@ def _reverse_rows(offsets, neighbours, n, reverse):
 def reverse_bonds(offsets: np.ndarray, neighbours: np.ndarray, n: int) -> np.ndarray:
     """For bond ij the index of bond ji, -1 where j is a ghost."""
     reverse = np.empty(len(neighbours), np.int32)
-    (_reverse_rows.serial if len(neighbours) < SERIAL_BELOW_BONDS else _reverse_rows)(offsets, neighbours, n, reverse)
+    (_reverse_rows.serial if len(neighbours) < SERIAL_BELOW_BONDS else _reverse_rows.threaded)(offsets, neighbours, n,
+                                                                                                 reverse)
     return reverse
