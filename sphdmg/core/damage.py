@@ -18,7 +18,7 @@ from .linalg import symmetric_eigen_extremes
 Q_SIZE = int(Q.SIZE)
 
 # the bond quantities a law can ask for (DESIGN §4), and the bit of each in the masks
-# `_fill` takes: a driver picks one of two masks per bond, and picking between flag
+# the drivers take: a driver picks one of two masks per bond, and picking between flag
 # arrays instead costs a reference count each time (3.5 ns a bond)
 NEEDS = ("traction", "von_mises", "max_principal", "material_stress", "material_direction",
          "volume_increment", "area", "stretch")
@@ -114,41 +114,47 @@ def needs_mask(quantities) -> int:
     return sum(1 << NEEDS.index(q) for q in set(quantities))
 
 
+# Bond quantities for the drivers' bond loop (DESIGN §4). Each is branch-free: numba's
+# serial builds keep reference counts on every array an inlined helper takes once the
+# helper branches, 50-100 ns a bond (sphdmg._jit.ThreadedKernel), so the drivers hold
+# the branches on `needs` themselves.
+
 @jit(inline=True)
-def _fill(q, needs, i, j, k, x, X, volume, sigma, axes, von_mises, max_principal, dJ, area):
-    """The slots of q that the NEED_ bits in `needs` ask for, for bond k = (i, j)."""
-    if needs & (NEED_TRACTION | NEED_STRETCH):
-        x0, x1, x2 = x[j, 0] - x[i, 0], x[j, 1] - x[i, 1], x[j, 2] - x[i, 2]
-        rsq = x0 * x0 + x1 * x1 + x2 * x2
-        if needs & NEED_TRACTION:
-            # mean of n . sigma . n at the two ends, n = x_ij / r, over one division; the
-            # off-diagonal pairs are summed, so sigma need not be exactly symmetric
-            si, sj = sigma[i], sigma[j]
-            q[Q.TRACTION] = 0.5 * ((si[0, 0] + sj[0, 0]) * x0 * x0 + (si[1, 1] + sj[1, 1]) * x1 * x1
-                                   + (si[2, 2] + sj[2, 2]) * x2 * x2
-                                   + (si[0, 1] + si[1, 0] + sj[0, 1] + sj[1, 0]) * x0 * x1
-                                   + (si[0, 2] + si[2, 0] + sj[0, 2] + sj[2, 0]) * x0 * x2
-                                   + (si[1, 2] + si[2, 1] + sj[1, 2] + sj[2, 1]) * x1 * x2) / rsq
-    if needs & (NEED_MATERIAL_DIRECTION | NEED_STRETCH):
-        d0, d1, d2 = X[j, 0] - X[i, 0], X[j, 1] - X[i, 1], X[j, 2] - X[i, 2]
-        r0 = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
-        if needs & NEED_STRETCH:
-            q[Q.STRETCH] = np.sqrt(rsq) / r0 - 1.0
-    if needs & NEED_VON_MISES:
-        q[Q.VON_MISES] = 0.5 * (von_mises[i] + von_mises[j])
-    if needs & NEED_MAX_PRINCIPAL:
-        q[Q.MAX_PRINCIPAL] = 0.5 * (max_principal[i] + max_principal[j])
-    if needs & NEED_MATERIAL_STRESS:
-        _rotate_voigt(axes[i], sigma[i], q, Q.STRESS_I)
-        _rotate_voigt(axes[i], sigma[j], q, Q.STRESS_J)
-    if needs & NEED_MATERIAL_DIRECTION:
-        R = axes[i]
-        for a in range(3):
-            q[Q.DIRECTION + a] = (R[a, 0] * d0 + R[a, 1] * d1 + R[a, 2] * d2) / r0
-    if needs & NEED_VOLUME_INCREMENT:
-        q[Q.VOLUME_INCREMENT] = 0.5 * (volume[i] * dJ[i] + volume[j] * dJ[j])
-    if needs & NEED_AREA:
-        q[Q.AREA] = area[k]
+def traction(x, sigma, i, j):
+    """Mean of n . sigma . n at the two ends, n = x_ij / r, over one division; the
+    off-diagonal pairs are summed, so sigma need not be exactly symmetric."""
+    x0, x1, x2 = x[j, 0] - x[i, 0], x[j, 1] - x[i, 1], x[j, 2] - x[i, 2]
+    si, sj = sigma[i], sigma[j]
+    return 0.5 * ((si[0, 0] + sj[0, 0]) * x0 * x0 + (si[1, 1] + sj[1, 1]) * x1 * x1
+                  + (si[2, 2] + sj[2, 2]) * x2 * x2
+                  + (si[0, 1] + si[1, 0] + sj[0, 1] + sj[1, 0]) * x0 * x1
+                  + (si[0, 2] + si[2, 0] + sj[0, 2] + sj[2, 0]) * x0 * x2
+                  + (si[1, 2] + si[2, 1] + sj[1, 2] + sj[2, 1]) * x1 * x2) / (x0 * x0 + x1 * x1 + x2 * x2)
+
+
+@jit(inline=True)
+def stretch(x, X, i, j):
+    """r / r0 - 1"""
+    x0, x1, x2 = x[j, 0] - x[i, 0], x[j, 1] - x[i, 1], x[j, 2] - x[i, 2]
+    d0, d1, d2 = X[j, 0] - X[i, 0], X[j, 1] - X[i, 1], X[j, 2] - X[i, 2]
+    return np.sqrt((x0 * x0 + x1 * x1 + x2 * x2) / (d0 * d0 + d1 * d1 + d2 * d2)) - 1.0
+
+
+@jit(inline=True)
+def material_direction(X, axes, i, j):
+    """The reference bond direction in i's material axes."""
+    d0, d1, d2 = X[j, 0] - X[i, 0], X[j, 1] - X[i, 1], X[j, 2] - X[i, 2]
+    r0 = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+    R = axes[i]
+    return ((R[0, 0] * d0 + R[0, 1] * d1 + R[0, 2] * d2) / r0, (R[1, 0] * d0 + R[1, 1] * d1 + R[1, 2] * d2) / r0,
+            (R[2, 0] * d0 + R[2, 1] * d1 + R[2, 2] * d2) / r0)
+
+
+@jit(inline=True)
+def material_stress(axes, sigma, i, j, q):
+    """i's and j's stress in i's material axes, into q's STRESS_I and STRESS_J slots."""
+    _rotate_voigt(axes[i], sigma[i], q, Q.STRESS_I)
+    _rotate_voigt(axes[i], sigma[j], q, Q.STRESS_J)
 
 
 @jit(parallel=True)

@@ -12,7 +12,9 @@ import numpy as np
 from numba import prange
 
 from sphdmg._jit import jit
-from sphdmg.core.damage import Q_SIZE, _fill
+from sphdmg.core.damage import (NEED_AREA, NEED_MATERIAL_DIRECTION, NEED_MATERIAL_STRESS, NEED_MAX_PRINCIPAL,
+                                NEED_STRETCH, NEED_TRACTION, NEED_VOLUME_INCREMENT, NEED_VON_MISES, Q_SIZE,
+                                material_direction, material_stress, stretch, traction)
 from sphdmg.hookspecs import Q
 
 
@@ -41,14 +43,33 @@ def damage_bonds(first, last, p_init, needs_initiation, p_grow, needs_growth,
             if damage[k] >= 1.0:
                 continue
             j = neighbours[k]
-            # two call sites of the inlined _fill, not three: each one is compiled anew
             needs = needs_growth if damaging[k] else needs_initiation
-            _fill(q, needs, i, j, k, x, X, volume, sigma, axes, von_mises, max_principal, dJ, area)
-            if not damaging[k]:
-                if criterion(q, p_init) < 1.0:
-                    continue
+            # the quantities `needs` asks for, here and not in a helper: a helper that
+            # branches on them would cost reference counts in the serial build
+            # (core.damage); the loop runs a second time for a bond that initiates
+            while True:
+                if needs & NEED_TRACTION:
+                    q[Q.TRACTION] = traction(x, sigma, i, j)
+                if needs & NEED_STRETCH:
+                    q[Q.STRETCH] = stretch(x, X, i, j)
+                if needs & NEED_VON_MISES:
+                    q[Q.VON_MISES] = 0.5 * (von_mises[i] + von_mises[j])
+                if needs & NEED_MAX_PRINCIPAL:
+                    q[Q.MAX_PRINCIPAL] = 0.5 * (max_principal[i] + max_principal[j])
+                if needs & NEED_MATERIAL_STRESS:
+                    material_stress(axes, sigma, i, j, q)
+                if needs & NEED_MATERIAL_DIRECTION:
+                    q[Q.DIRECTION], q[Q.DIRECTION + 1], q[Q.DIRECTION + 2] = material_direction(X, axes, i, j)
+                if needs & NEED_VOLUME_INCREMENT:
+                    q[Q.VOLUME_INCREMENT] = 0.5 * (volume[i] * dJ[i] + volume[j] * dJ[j])
+                if needs & NEED_AREA:
+                    q[Q.AREA] = area[k]
+                if damaging[k] or criterion(q, p_init) < 1.0:
+                    break
                 damaging[k] = True
-                _fill(q, growth_only, i, j, k, x, X, volume, sigma, axes, von_mises, max_principal, dJ, area)
+                needs = growth_only
+            if not damaging[k]:
+                continue
             w = growth(q, p_grow, state[k], damage[k])
             if w > damage[k]:
                 damage[k] = min(w, 1.0)
