@@ -13,8 +13,7 @@ from typing import Literal
 import numpy as np
 from pydantic import Field
 
-from sphdmg.core.powers import two_thirds_power
-from sphdmg.hookspecs import Config, GrowthLaw, InitiationCriterion, Q, hookimpl, jit, quantity
+from sphdmg.hookspecs import Config, GrowthLaw, InitiationCriterion, Q, hookimpl, jit, quantity, two_thirds_power
 
 
 class CochranBannerInitiation(Config):

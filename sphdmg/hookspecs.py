@@ -15,9 +15,12 @@ registry loads, never during a run: a law hands the core numba-jitted kernels
 (`Law.compile`), and the step calls those.
 
 Kernels are module-level ``@jit`` functions: the core imports them by name into a
-damage driver that numba caches (``core/drivers.py``); a kernel defined inside a
-function works too, but compiles in every run. Their fixed signatures (all
-arguments float64 arrays or scalars):
+damage driver that numba caches (``core/drivers.py``) and compiles criterion and
+growth into its bond loop; a kernel defined inside a function works too, but
+compiles in every run. They run for every bond in every step, so they should not
+call libm's fractional powers (``**``, ``np.cbrt``): ``two_thirds_power`` here is
+the inlinable x^(2/3). Their fixed signatures (all arguments float64 arrays or
+scalars):
 
 ``criterion(q, params) -> float``
     q is the bond's row of quantities (see ``Q``), params the law's packed floats.
@@ -152,11 +155,12 @@ def register_visibility_rules(register: Callable[[VisibilityRule], None]) -> Non
 
 
 # What a plugin needs besides the hooks, so that it imports this module only:
-# the project's jit decorator (kernels are cached on disk like the core's) and the
-# field types that read units from decks ("1.2 GPa").
+# the project's jit decorator (kernels are cached on disk like the core's), the
+# field types that read units from decks ("1.2 GPa"), and math for bond loops.
 from ._jit import jit  # noqa: E402
+from .core.powers import two_thirds_power  # noqa: E402
 from .deck.models import Model as Config  # noqa: E402  (extra="forbid")
 from .deck.models import Real, quantity  # noqa: E402
 
 __all__ = ["hookimpl", "hookspec", "Q", "QUANTITIES", "Law", "InitiationCriterion", "GrowthLaw",
-           "VisibilityRule", "jit", "Config", "Real", "quantity"]
+           "VisibilityRule", "jit", "Config", "Real", "quantity", "two_thirds_power"]

@@ -1,11 +1,13 @@
-"""3x3 helpers written out, so the hot loops allocate nothing."""
+"""3x3 helpers written out, so the hot loops allocate nothing. The products and the
+determinant are inlined: called once per particle, their calls cost 13-17 % of the
+deformation pass in a 1D bar (138 against 166 us a step, threaded build)."""
 
 import numpy as np
 
 from .._jit import jit
 
 
-@jit
+@jit(inline=True)
 def det3(A):
     return (
         A[0, 0] * (A[1, 1] * A[2, 2] - A[1, 2] * A[2, 1])
@@ -33,14 +35,14 @@ def inv3(A, out):
     return d
 
 
-@jit
+@jit(inline=True)
 def matmul3(A, B, out):
     for a in range(3):
         for b in range(3):
             out[a, b] = A[a, 0] * B[0, b] + A[a, 1] * B[1, b] + A[a, 2] * B[2, b]
 
 
-@jit
+@jit(inline=True)
 def matmul3_bt(A, B, out):
     """out = A B^T"""
     for a in range(3):
@@ -48,7 +50,7 @@ def matmul3_bt(A, B, out):
             out[a, b] = A[a, 0] * B[b, 0] + A[a, 1] * B[b, 1] + A[a, 2] * B[b, 2]
 
 
-@jit
+@jit(inline=True)
 def matmul3_at(A, B, out):
     """out = A^T B"""
     for a in range(3):
