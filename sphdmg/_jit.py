@@ -39,14 +39,16 @@ class ThreadedKernel:
     call, so a run pays for the one it uses.
 
     The serial build compiles in half the time, because numba outlines and compiles
-    every prange loop on its own: the 1D flyer plate's cold start is 27.5 s with
-    threaded builds, 14.4 s with serial ones. But the threaded build is the faster
-    code, even on one thread (the 24^3 bench scene: 46 against 138 ns a bond-step):
-    numba's parfor pipeline drops the reference counting the serial build keeps
-    around inlined helpers that take arrays, 93 of the serial build's 138 ns in the
-    damage driver. So small scenes run the serial builds and large ones the
-    threaded builds, whatever the thread count. Particle loops write only their own
-    rows, so the two give the same numbers (tests/test_threads.py)."""
+    every prange loop on its own: the 1D flyer plate's cold start is 28 s with
+    threaded builds, 13-14 s with serial ones. The threaded build is still the faster
+    code, even on one thread (the 24^3 bench scene: 46.4 against 50.0 ns a
+    bond-step), so large scenes run it whatever the thread count, and small ones,
+    whose run is mostly compile time, the serial build. Particle loops write only
+    their own rows, so the two give the same numbers (tests/test_threads.py).
+
+    numba's serial builds keep the reference counts of every array an inlined helper
+    takes once that helper branches (50-100 ns a bond); the parfor pipeline drops
+    them. Keep the branches of a bond loop in the loop (core.damage_template)."""
 
     def __init__(self, f, **options):
         self.threaded = numba.njit(parallel=True, **options)(f)
