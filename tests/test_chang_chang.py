@@ -221,9 +221,10 @@ def test_delamination_crack_is_normal_to_c():
 
 DEBRIS_SPREADS_THE_FINE_CRACK = pytest.mark.xfail(reason=(
     "open: since particles that lose their support leave their bonds (which keeps the 3D flyer-plate "
-    "column from blowing up), the fine ply's crack faces shed debris, and the law's other modes fire "
-    "next to it: owners spread over layers 43-52 (b) and 44-52 (c) of 96, and 314 bonds with e . b <= 0 "
-    "damage along b; the crack normal stays within 0.13 deg (docs/decisions.md)"), strict=False)
+    "column from blowing up), the fine ply's crack stalls: along b, 40 particles between the first two "
+    "cracked layers become debris at 2.06 us, the cut then keeps 37-47 % of its bonds until 2.26 us and 10 % "
+    "only at 2.52 us (apex 2.50 us), and meanwhile the law's other modes fire next to it: owners spread "
+    "over layers 43-52 (b) and 44-48, 52 (c) of 96; the crack normal stays within 0.13 deg (docs/decisions.md)"), strict=False)
 
 
 @pytest.mark.slow
