@@ -62,12 +62,16 @@ class Result:
 
 
 class Simulation:
-    def __init__(self, deck: Deck, scene: Scene | None = None, profile: bool = False):
+    def __init__(self, deck: Deck, scene: Scene | None = None, profile: bool = False,
+                 serial_builds: bool | None = None):
+        """`serial_builds` None: the serial builds of the kernels for a scene under
+        SERIAL_BELOW_BONDS, the threaded ones above (sphdmg._jit.ThreadedKernel)."""
         self.deck = deck
         self.profile: dict[str, float] | None = {} if profile else None
         self._last_tick = wallclock.perf_counter()
         self.scene = s = scene or build_scene(deck)
-        use_serial_builds(s.n_bonds < SERIAL_BELOW_BONDS)  # before the first forces compile the kernels
+        # before the first forces compile the kernels
+        use_serial_builds(s.n_bonds < SERIAL_BELOW_BONDS if serial_builds is None else serial_builds)
         nt, n = s.n_total, s.n
         self.x = s.X.copy()
         self.v = np.zeros((nt, 3))
@@ -442,7 +446,8 @@ def run(deck: Deck, output: str | Path | None = None, progress: bool = True, str
 
     With `restart`, the run goes on from the checkpoint of that result file (the
     last snapshot it wrote) and appends to it, or to a copy at `output`. `threads`
-    None means numba's setting, or one thread for a scene below SERIAL_BELOW_BONDS."""
+    None means numba's setting, or one thread and the serial builds for a scene below
+    SERIAL_BELOW_BONDS; more than one thread always runs the threaded builds."""
     import numba
 
     from .io.hdf5 import OutputWriter
@@ -456,7 +461,7 @@ def run(deck: Deck, output: str | Path | None = None, progress: bool = True, str
     elif s.n_bonds < SERIAL_BELOW_BONDS:
         numba.set_num_threads(1)
     try:
-        sim = Simulation(deck, s, profile=profile)
+        sim = Simulation(deck, s, profile=profile, serial_builds=False if threads and threads > 1 else None)
     except BaseException:
         numba.set_num_threads(threads_before)
         raise

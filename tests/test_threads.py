@@ -5,8 +5,9 @@ import numba
 import numpy as np
 import pytest
 
-from conftest import deck_from
-from sphdmg.simulation import Simulation
+import sphdmg._jit
+from conftest import deck_from, example
+from sphdmg.simulation import Simulation, run
 
 AL = {"model": "elastic_plastic_hydro", "density": 2703, "shear_modulus": "27.6 GPa", "yield_stress": "0.29 GPa",
       "hardening_modulus": 0,
@@ -32,12 +33,11 @@ def _cracking_block():
         "contact": [{"bodies": ["block", "slab"]}], "output": {"file": "threads.h5"}})
 
 
-def _steps(monkeypatch, serial_below_bonds, threads, count=40):
-    monkeypatch.setattr("sphdmg.simulation.SERIAL_BELOW_BONDS", serial_below_bonds)
+def _steps(serial_builds, threads, count=40):
     before = numba.get_num_threads()
     numba.set_num_threads(threads)
     try:
-        sim = Simulation(_cracking_block())
+        sim = Simulation(_cracking_block(), serial_builds=serial_builds)
         for _ in range(count):
             sim.step(sim.stable_dt())
         return sim
@@ -46,11 +46,21 @@ def _steps(monkeypatch, serial_below_bonds, threads, count=40):
 
 
 @pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="numba has one thread here")
-def test_serial_and_threaded_builds_step_alike(monkeypatch):
-    serial, threaded = _steps(monkeypatch, 10**9, 1), _steps(monkeypatch, 0, 2)
+def test_serial_and_threaded_builds_step_alike():
+    serial, threaded = _steps(True, 1), _steps(False, 2)
     broken, growing = (serial.damage >= 1.0).sum(), ((serial.damage > 0) & (serial.damage < 1)).sum()
     assert broken > 0 and growing > 0, "the scene must grow and break bonds to cover the damage stage"
     assert (threaded.damage == serial.damage).all()
     # the only sums whose order threads change are the energy tallies
     assert np.allclose(threaded.x, serial.x, rtol=0, atol=1e-12 * np.abs(serial.x).max())
     assert np.allclose(threaded.v, serial.v, rtol=0, atol=1e-9 * np.abs(serial.v).max())
+
+
+def test_a_small_scene_runs_serial_builds_unless_more_threads_are_asked_for():
+    deck = deck_from(example("elastic_bar_impact_1d.json"), **{"bodies.flyer.spacing": 1e-3,
+                                                               "bodies.target.spacing": 1e-3, "time.end": 1e-7})
+    run(deck, write=False, progress=False)
+    assert sphdmg._jit._serial_builds
+    if numba.config.NUMBA_NUM_THREADS >= 2:
+        run(deck, write=False, progress=False, threads=2)
+        assert not sphdmg._jit._serial_builds
