@@ -112,9 +112,12 @@ def deformation_and_stress(x, v, X, volume, offsets, neighbours, damage, gradien
             J[i] = det3(Fi)
             if not supported[i] or J[i] <= 0.0:
                 # no support (or a mapping turned inside out across a crack), no stress:
-                # the particle still moves and still touches
-                M[i, :, :] = 0.0
-                sigma[i, :, :] = 0.0
+                # the particle still moves and still touches. Element by element: a
+                # slice is an array view, whose reference count the serial build keeps
+                for a in range(3):
+                    for b in range(3):
+                        M[i, a, b] = 0.0
+                        sigma[i, a, b] = 0.0
                 stored_energy[i] = 0.0
                 continue
             mat = material[i]
