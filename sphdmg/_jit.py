@@ -12,7 +12,10 @@ import os
 # step slows down 10-30 x. A user who wants spinning can still set it.
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
+import hashlib  # noqa: E402
+import importlib.util  # noqa: E402
 import types  # noqa: E402
+from pathlib import Path  # noqa: E402
 
 import numba  # noqa: E402
 
@@ -66,6 +69,54 @@ class ThreadedKernel:
         return (self.serial if _serial_builds else self.threaded)(*args)
 
 
+def _source_digest() -> str:
+    """A hash of every source file of sphdmg and of its built-in plugins, and of numba."""
+    roots = [Path(__file__).resolve().parent]
+    plugins = importlib.util.find_spec("sphdmg_plugins")
+    if plugins is not None and plugins.submodule_search_locations:
+        roots += [Path(p) for p in plugins.submodule_search_locations]
+    digest = hashlib.sha1(numba.__version__.encode())
+    for root in roots:
+        for path in sorted(root.rglob("*.py")):
+            digest.update(path.read_bytes())
+    return digest.hexdigest()
+
+
+_SOURCES = _source_digest()
+_STAMP = "sphdmg-sources"
+_checked: set[str] = set()
+
+
+def clear_if_stale(cache_path: Path, sources: str) -> bool:
+    """Empties a numba cache folder written from other sources than `sources`, and
+    stamps it; returns whether it did. numba keys a cached kernel by its own file's
+    time stamp only, so after an edit of a module it calls (a material, a 3x3 helper)
+    the caller's cache would still load the old code, and a run would silently use
+    it. With the stamp, an edit anywhere in the package recompiles everything once."""
+    stamp = cache_path / _STAMP
+    try:
+        if stamp.read_text() == sources:
+            return False
+    except OSError:
+        pass
+    cache_path.mkdir(parents=True, exist_ok=True)
+    for old in [*cache_path.glob("*.nbi"), *cache_path.glob("*.nbc")]:
+        old.unlink(missing_ok=True)
+    stamp.write_text(sources)
+    return True
+
+
+def _guard_cache(dispatcher):
+    path = getattr(getattr(dispatcher, "_cache", None), "_cache_path", None)
+    if path is None or path in _checked:
+        return
+    _checked.add(path)
+    try:
+        clear_if_stale(Path(path), _SOURCES)
+    except OSError:  # a cache we cannot write is one numba cannot either
+        pass
+
+
 def jit(fn=None, *, parallel: bool = False, cache: bool = True, inline: bool = False):
     """``cache=False`` for drivers that take a plugin's kernel as an argument: numba
     0.68 keys such specialisations by the kernel's address, so the disk cache never
@@ -76,6 +127,8 @@ def jit(fn=None, *, parallel: bool = False, cache: bool = True, inline: bool = F
 
     def wrap(f):
         options = dict(cache=cache, fastmath=False, error_model="numpy", inline="always" if inline else "never")
-        return ThreadedKernel(f, **options) if parallel else numba.njit(**options)(f)
+        kernel = ThreadedKernel(f, **options) if parallel else numba.njit(**options)(f)
+        _guard_cache(kernel.serial if parallel else kernel)
+        return kernel
 
     return wrap(fn) if fn is not None else wrap
