@@ -1,8 +1,10 @@
 """The one jit decorator of the project.
 
-Every kernel goes through here so that caching and the floating-point model
-are decided in one place. ``fastmath`` stays off: it lets LLVM assume no NaN,
-and the step must be able to see a NaN to stop a run that blew up.
+Every kernel goes through here so that caching, the floating-point model and the
+builds a scene runs (ThreadedKernel) are decided in one place. ``fastmath`` stays
+off: it lets LLVM assume no NaN, and the step must be able to see a NaN to stop a
+run that blew up. A disk cache compiled from other sources is emptied before
+numba can load it (clear_if_stale).
 """
 
 import os
