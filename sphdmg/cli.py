@@ -103,7 +103,7 @@ def _cmd_run(args) -> int:
         return _fail(f"run failed: {exc}; the state reached is in {deck.output.file}", EXIT_FAILED)
     print(format_summary(result.summary))
     if args.profile:
-        print(format_profile(result.state.profile))
+        print(format_profile(result.state.profile, result.summary))
     print(f"output: {result.output} (+ {result.output.with_suffix('.xdmf').name})")
     if args.plot and result.gauges:
         from .io.plot import plot_gauges

@@ -71,7 +71,8 @@ class Simulation:
         self._last_tick = wallclock.perf_counter()
         self.scene = s = scene or build_scene(deck)
         # before the first forces compile the kernels
-        use_serial_builds(s.n_bonds < SERIAL_BELOW_BONDS if serial_builds is None else serial_builds)
+        self.serial_builds = s.n_bonds < SERIAL_BELOW_BONDS if serial_builds is None else serial_builds
+        use_serial_builds(self.serial_builds)
         nt, n = s.n_total, s.n
         self.x = s.X.copy()
         self.v = np.zeros((nt, 3))
@@ -127,10 +128,16 @@ class Simulation:
         self.stage_calls = {"damage": 0}
         self.first_failure: float | None = None  # time the first bond reached damage 1
         self.update_correction()
-        for law in self.damage_laws:  # compile the visibility driver now, not at the first crack
-            if law.rule is not None:
-                law.driver.visibility_bonds(law.first, law.first, law.rule_params, s.X, s.offsets, s.neighbours,
-                                            self.damage, np.zeros(s.n_bonds, np.bool_))
+        if self.damage_laws:
+            # compile what the first crack runs now, on empty ranges, so that neither the
+            # step's profile nor the progress estimate stalls there
+            for law in self.damage_laws:
+                if law.rule is not None:
+                    law.driver.visibility_bonds(law.first, law.first, law.rule_params, s.X, s.offsets, s.neighbours,
+                                                self.damage, self.failed)
+            symmetrise(0, s.offsets, s.reverse, self.damage, self.failed)
+            rows_with(0, s.offsets, self.failed, np.zeros(s.n, np.bool_))
+            detach(0, s.offsets, s.neighbours, np.zeros(s.n, np.bool_), self.damage, self.failed)
         self.apply_constraints()
         self.compute_forces()
         if self.profile is not None:
@@ -460,6 +467,7 @@ def run(deck: Deck, output: str | Path | None = None, progress: bool = True, str
         numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))
     elif s.n_bonds < SERIAL_BELOW_BONDS:
         numba.set_num_threads(1)
+    threads_used = numba.get_num_threads()
     try:
         sim = Simulation(deck, s, profile=profile, serial_builds=False if threads and threads > 1 else None)
     except BaseException:
@@ -553,6 +561,8 @@ def run(deck: Deck, output: str | Path | None = None, progress: bool = True, str
             "energy_final": e.total,
             "boundary_work": e.boundary_work,
             "energy_drift": (e.total - e.boundary_work - e0) / scale,
+            "threads": threads_used,
+            "kernel_builds": "serial" if sim.serial_builds else "threaded",
         }
         if sim.profile is not None:
             summary["profile"] = json.dumps(sim.profile)
@@ -575,9 +585,13 @@ def format_summary(summary: dict) -> str:
             + f", drift {100 * summary['energy_drift']:+.3f} %")
 
 
-def format_profile(profile: dict[str, float]) -> str:
+def format_profile(profile: dict[str, float], summary: dict | None = None) -> str:
     total = sum(profile.values()) or 1.0
     rows = [f"  {stage:<28} {seconds:8.3f} s  {100 * seconds / total:5.1f} %"
             for stage, seconds in sorted(profile.items(), key=lambda kv: -kv[1])]
-    return "\n".join(["stages of the step loop (compilation excluded):"] + rows)
+    ran = ""
+    if summary is not None and "kernel_builds" in summary:
+        threads = summary["threads"]
+        ran = f"; {summary['kernel_builds']} kernel builds on {threads} thread{'s' if threads > 1 else ''}"
+    return "\n".join([f"stages of the step loop (compilation excluded{ran}):"] + rows)
 

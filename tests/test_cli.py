@@ -91,3 +91,18 @@ def test_restart_from_a_file_without_checkpoint_exits_2(tmp_path):
     r = sphdmg("run", str(EXAMPLES / "elastic_bar_impact_1d.json"), "--restart", str(empty), "--quiet")
     assert r.returncode == 2 and "Traceback" not in r.stderr
     assert r.stderr.startswith(f"error: --restart {empty}: ")
+
+
+def test_profile_names_the_stages_and_the_kernel_builds_that_ran(tmp_path, capsys):
+    from sphdmg import cli
+
+    out = tmp_path / "bar.h5"
+    code = cli.main(["run", str(EXAMPLES / "elastic_bar_impact_1d.json"), "-o", str(out), "--quiet", "--profile",
+                     "--set", "time.end=0.5 us"])
+    printed = capsys.readouterr().out
+    assert code == 0
+    # a 1D bar is far below 20 000 bonds: one thread, the serial builds, and no damage stage
+    assert "stages of the step loop (compilation excluded; serial kernel builds on 1 thread):" in printed
+    assert "bond forces" in printed and "damage" not in printed
+    with h5py.File(out) as f:
+        assert f["summary"].attrs["kernel_builds"] == "serial" and f["summary"].attrs["threads"] == 1
