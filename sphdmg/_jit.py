@@ -63,7 +63,6 @@ class ThreadedKernel:
         twin.__qualname__ = f"{f.__qualname__}__serial"
         twin.__doc__ = f.__doc__
         self.serial = numba.njit(parallel=False, **options)(twin)
-        self.py_func = f
         self.__doc__ = f.__doc__
         self.__name__ = f.__name__
 

@@ -212,7 +212,7 @@ class Simulation:
         self.stage_calls["damage"] += 1
         if len(s.ghost_source):
             mirror_tensor(self.sigma, s.n, s.ghost_source, s.ghost_R)
-        if any(law.needs("von_mises") or law.needs("max_principal") for law in self.damage_laws):
+        if len(self.von_mises):  # sized at setup for laws that read the particle measures
             particle_measures(self.sigma, s.n_total, self.von_mises, self.max_principal)
         dJ = self.J - self._J_before
         failures = 0
