@@ -52,3 +52,23 @@ def test_front_check_marks_a_default_beaten_in_both_error_and_time():
     assert checks["p coarse"]["excess"] == pytest.approx(0.10 / 0.08 - 1)
     assert checks["p fine"]["on_front"] is True  # the faster run is less accurate, the more accurate one slower
     assert checks["p fine"]["excess"] == pytest.approx(0.0)
+
+
+def test_front_check_counts_a_run_within_the_timing_noise_as_no_slower():
+    from sphdmg.bench.accuracy import TIME_TIE, Point, front_check
+
+    tie = 1.0 + 0.5 * TIME_TIE
+    points = [Point("p", "coarse", "default", 0.10, 1.0), Point("p", "coarse", "other", 0.08, tie),
+              Point("p", "fine", "default", 0.05, 2.0), Point("p", "fine", "other", 0.04, 2.0 * (1 + 2 * TIME_TIE))]
+    checks = front_check(points)
+    assert checks["p coarse"]["on_front"] is False
+    assert checks["p fine"]["on_front"] is True
+
+
+def test_the_shipped_resolutions_are_the_example_decks_own():
+    from sphdmg.bench.accuracy import RESOLUTIONS, SHIPPED, _load, _spacing_overrides
+
+    for problem, label in SHIPPED.items():
+        deck = _load(problem, [])
+        at_label = _load(problem, _spacing_overrides(problem, RESOLUTIONS[problem][label]))
+        assert [b.spacing for b in deck.bodies.values()] == pytest.approx([b.spacing for b in at_label.bodies.values()])

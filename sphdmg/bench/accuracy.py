@@ -44,8 +44,12 @@ class Point:
 
 # option name -> deck overrides; "default" changes nothing
 OPTIONS = {
-    "elastic_impact": {"default": [], "h 1.2": ["kernel.h_factor=1.2"], "h 1.5": ["kernel.h_factor=1.5"],
+    # the elastic bar's deck has h 1.2 and viscosity 0.2/0.5: its options bracket both
+    "elastic_impact": {"default": [], "h 1.1": ["kernel.h_factor=1.1"], "h 1.3": ["kernel.h_factor=1.3"],
+                       "h 1.5": ["kernel.h_factor=1.5"],
                        "hourglass 0": ["hourglass.coefficient=0"], "hourglass 50": ["hourglass.coefficient=50"],
+                       "viscosity off": ["viscosity.linear=0", "viscosity.quadratic=0"],
+                       "viscosity 0.1/0.25": ["viscosity.linear=0.1", "viscosity.quadratic=0.25"],
                        "viscosity 0.5/1": ["viscosity.linear=0.5", "viscosity.quadratic=1.0"]},
     "flyer_plate": {"default": [], "h 1.2": ["kernel.h_factor=1.2"], "h 1.5": ["kernel.h_factor=1.5"],
                     "hourglass 0": ["hourglass.coefficient=0"], "hourglass 50": ["hourglass.coefficient=50"],
@@ -55,12 +59,17 @@ OPTIONS = {
                           "hourglass 50": ["hourglass.coefficient=50"]},
 }
 
-# resolution label -> spacing overrides (the examples' defaults are the third entry)
+# resolution label -> spacing overrides
 RESOLUTIONS = {
     "elastic_impact": {f"{n} particles": n for n in (50, 100, 200, 400)},
     "flyer_plate": {f"{s} um": s for s in (200, 100, 50, 25)},
     "oscillating_plate": {f"H/{k}": k for k in (5, 6, 8, 10)},
 }
+# the resolution each example deck ships with (tests/test_bench.py checks it against the decks)
+SHIPPED = {"elastic_impact": "200 particles", "flyer_plate": "50 um", "oscillating_plate": "H/10"}
+# runs within this fraction of the default's wall time count as no slower: the medians
+# of runs under a second still scatter by a few per cent, and a tie must not decide the front
+TIME_TIE = 0.05
 
 
 def _spacing_overrides(problem: str, value) -> list[str]:
@@ -70,8 +79,14 @@ def _spacing_overrides(problem: str, value) -> list[str]:
     if problem == "flyer_plate":
         s = value * 1e-6
         return [f"bodies.{b}.spacing={s!r}" for b in ("flyer", "target", "window")]
-    # two periods: a coarse plate's period is up to a third longer than the reference
-    return [f"bodies.plate.spacing={0.02 / value!r}", "time.end=0.5 s"]
+    # The clamp must be deeper than the kernel support (2.6 spacings) at every resolution:
+    # the deck's 0.01 m is 2.5 spacings at H/5, and the truncated root made that run's
+    # period 0.9 % off against 2.8 % with a 3-spacing clamp, a lucky point that put
+    # every finer run off the error/time front. Two periods: a coarse plate's period is
+    # up to a third longer than the reference.
+    spacing = 0.02 / value
+    clamp = max(0.01, 3 * spacing)
+    return [f"bodies.plate.spacing={spacing!r}", f"bodies.plate.geometry.min=[{-clamp!r}, -0.01]", "time.end=0.5 s"]
 
 
 def _load(problem: str, overrides: list[str]):
@@ -137,15 +152,16 @@ def front_check(points: list[Point]) -> dict[str, dict]:
     and how much lower the best error reached in no more wall time is."""
     out = {}
     for d in (p for p in points if p.default):
-        rivals = [p for p in points if p.problem == d.problem and p.wall_s <= d.wall_s]
+        rivals = [p for p in points if p.problem == d.problem and p.wall_s <= d.wall_s * (1 + TIME_TIE)]
         best = min(p.error for p in rivals)
-        on_front = not any(p.error < d.error and p.wall_s < d.wall_s for p in points if p.problem == d.problem)
+        on_front = not any(p.error < d.error for p in rivals)
         here = min(p.error for p in points if p.problem == d.problem and p.resolution == d.resolution)
         out[f"{d.problem} {d.resolution}"] = {
             "on_front": on_front, "best_error_in_time": best, "excess": d.error / best - 1.0 if best > 0 else 0.0,
             # errors that are not monotone in resolution make the global front a matter of luck: also say
             # how the default ranks among the options at its own resolution
-            "best_error_here": here, "excess_here": d.error / here - 1.0 if here > 0 else 0.0}
+            "best_error_here": here, "excess_here": d.error / here - 1.0 if here > 0 else 0.0,
+            "shipped": SHIPPED.get(d.problem) == d.resolution}
     return out
 
 
@@ -190,7 +206,8 @@ def run_accuracy(problems: list[str], say, output_dir: Path) -> dict | None:
     checks = front_check(points)
     for key, c in checks.items():
         verdict = "on the front" if c["on_front"] else f"{100 * c['excess']:.1f} % above the front"
-        say(f"  default {key}: {verdict}; {100 * c['excess_here']:.1f} % above the best option at this resolution")
+        shipped = " (the example's own resolution)" if c["shipped"] else ""
+        say(f"  default {key}{shipped}: {verdict}; {100 * c['excess_here']:.1f} % above the best option at this resolution")
     png = plot(points, output_dir / "bench_accuracy.png")
     say(f"wrote {png}")
     return {"points": [p.__dict__ for p in points], "defaults": checks}
