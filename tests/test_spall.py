@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from conftest import deck_from, example, flyer_plate_pair
-from sphdmg.simulation import run
+from sphdmg.analysis.spall import first_cut
+from sphdmg.simulation import Simulation, run
 
 DECK = example("flyer_plate_1d.json")
 
@@ -75,21 +76,28 @@ def test_bonds_break_in_the_target_only_around_the_spall_plane(modes):
     assert np.all(np.abs(x - 4.75e-3) <= 0.5e-3 + 1e-9), f"broken bonds between {x.min()} and {x.max()} m"
 
 
-@pytest.mark.parametrize("spacing", [pytest.param(1e-4, id="coarse"), pytest.param(5e-5, id="full", marks=pytest.mark.slow)])
-def test_3d_column_starts_to_spall_when_the_1d_model_does(spacing):
+@pytest.mark.parametrize("spacing, spacings_apart", [pytest.param(1e-4, 2, id="coarse"),
+                                                     pytest.param(5e-5, 1, id="full", marks=pytest.mark.slow)])
+def test_3d_column_spalls_when_and_where_the_1d_model_does(spacing, spacings_apart):
     """One w_crit means the same opening in 1D and 3D (the lattice factor in Q.AREA):
-    the 4 x 4 column's first bond fails within 3 % of the 1D time (measured 0.003 %
-    at 100 um, 2.2 % at 50 um). Without the factor a 2 x 2 column failed 4 % early.
-    Where the column then comes apart is not asserted: its tension passes the spall
-    strength earlier and over a wider zone than in 1D, and the damage zone is rubble
-    whose widest velocity jump moves with round-off (docs/decisions.md)."""
+    the 4 x 4 column's first bond fails within 3 % of the 1D time (measured -1.0 % at
+    100 um, -0.5 % at 50 um; without the factor a 2 x 2 column failed 4 % early).
+    The spall plane, the first cross-section that no intact bond crosses, lies where
+    the 1D bar's does to one spacing at the examples' 50 um: both cut 4.55 and 4.60 mm
+    first. At 100 um the column cuts 4.70-4.80 mm against 4.60 mm, 1.5 spacings
+    deeper, hence 2 for the coarse case. The 3D depth is touchy where the 1D one is not:
+    at 50 um, CFL 0.15 or a linear viscosity 0.05 off moves it by 2 spacings
+    (docs/decisions.md)."""
     one, three = flyer_plate_pair(spacing)
-    for deck in (one, three):
-        deck["time"]["end"] = "3.2 us"
-    t1 = run(deck_from(one), write=False, progress=False).summary["first_bond_failure"]
-    t3 = run(deck_from(three), write=False, progress=False).summary["first_bond_failure"]
-    assert t1 > 0 and t3 > 0
-    assert t3 / t1 - 1 == pytest.approx(0, abs=0.03)
+    planes = np.arange(round(3.5e-3 / spacing), round(6e-3 / spacing) + 1) * spacing
+    found = {}
+    for name, deck in (("1D", one), ("3D", three)):
+        sim = Simulation(deck_from(deck))
+        cut = first_cut(sim, "target", planes, until=4e-6)
+        assert cut is not None, f"the {name} target is not cut through by 4 us"
+        found[name] = (sim.first_failure, cut[1].mean())
+    assert found["3D"][0] / found["1D"][0] - 1 == pytest.approx(0, abs=0.03)
+    assert abs(found["3D"][1] - found["1D"][1]) <= spacings_apart * spacing + 1e-9, found
 
 
 @pytest.mark.parametrize("spacing", [pytest.param(1e-4, id="coarse"), pytest.param(5e-5, id="full", marks=pytest.mark.slow)])

@@ -44,7 +44,8 @@ class Point:
 
 # option name -> deck overrides; "default" changes nothing
 OPTIONS = {
-    # the elastic bar's deck has h 1.2 and viscosity 0.2/0.5: its options bracket both
+    # the elastic bar's deck has h 1.2 and viscosity 0.2/0.5, the flyer plate's h 1.3 and
+    # 0.25/0.5: the options bracket both
     "elastic_impact": {"default": [], "h 1.1": ["kernel.h_factor=1.1"], "h 1.3": ["kernel.h_factor=1.3"],
                        "h 1.5": ["kernel.h_factor=1.5"],
                        "hourglass 0": ["hourglass.coefficient=0"], "hourglass 50": ["hourglass.coefficient=50"],
@@ -53,8 +54,9 @@ OPTIONS = {
                        "viscosity 0.5/1": ["viscosity.linear=0.5", "viscosity.quadratic=1.0"]},
     "flyer_plate": {"default": [], "h 1.2": ["kernel.h_factor=1.2"], "h 1.5": ["kernel.h_factor=1.5"],
                     "hourglass 0": ["hourglass.coefficient=0"], "hourglass 50": ["hourglass.coefficient=50"],
-                    "viscosity 1/2": ["viscosity.linear=1.0", "viscosity.quadratic=2.0"],
-                    "viscosity 0.2/0.5": ["viscosity.linear=0.2", "viscosity.quadratic=0.5"]},
+                    "viscosity 0.5/1": ["viscosity.linear=0.5", "viscosity.quadratic=1.0"],
+                    "viscosity 0.2/0.5": ["viscosity.linear=0.2", "viscosity.quadratic=0.5"],
+                    "viscosity 0.1/0.25": ["viscosity.linear=0.1", "viscosity.quadratic=0.25"]},
     "oscillating_plate": {"default": [], "h 1.5": ["kernel.h_factor=1.5"], "hourglass 1": ["hourglass.coefficient=1"],
                           "hourglass 50": ["hourglass.coefficient=50"]},
 }

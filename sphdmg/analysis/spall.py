@@ -1,0 +1,45 @@
+"""Where a body spalls: the first cross-section that no intact bond crosses.
+
+A spall plane is a new free surface, so it exists once every bond across some
+plane between two particle layers has failed. This is the measure by which the 3D
+flyer-plate column is compared with the 1D bar (tests/test_spall.py,
+docs/decisions.md); the first failed bond is not, since in 3D the first bonds to
+fail are long ones whose neighbours may never follow.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def crossing_bonds(scene, body: str, axis: int, planes) -> list[np.ndarray]:
+    """For each plane `X[axis] = p`, the bonds of `body` that cross it, each pair once
+    (ghost neighbours included, so a column with symmetry planes counts its mirrored
+    bonds too)."""
+    rows = np.repeat(np.arange(scene.n), np.diff(scene.offsets))  # only real particles have rows
+    lo, hi = scene.X[rows, axis], scene.X[scene.neighbours, axis]
+    mine = (scene.body[rows] == scene.body_names.index(body)) & (lo < hi)
+    index = np.flatnonzero(mine)
+    return [index[(lo[mine] < p) & (hi[mine] > p)] for p in planes]
+
+
+def cut_planes(damage: np.ndarray, crossing: list[np.ndarray]) -> np.ndarray:
+    """Indices of the planes whose crossing bonds have all failed (a plane no bond
+    crosses is not a cut)."""
+    return np.array([k for k, bonds in enumerate(crossing) if len(bonds) and np.all(damage[bonds] >= 1.0)], int)
+
+
+def first_cut(sim, body: str, planes, until: float) -> tuple[float, np.ndarray] | None:
+    """Step `sim` until some plane of `planes` (positions along the scene's last axis:
+    x in 1D, z in 3D) is cut through, or until time `until`. Returns the time and the
+    cut planes' positions, or None."""
+    planes = np.asarray(planes, float)
+    crossing = crossing_bonds(sim.scene, body, sim.scene.dim - 1, planes)
+    while sim.time < until:
+        sim.step(sim.stable_dt())
+        if sim.first_failure is None:
+            continue
+        cut = cut_planes(sim.damage, crossing)
+        if len(cut):
+            return sim.time, planes[cut]
+    return None
