@@ -59,6 +59,7 @@ must have exactly one owner, the particle on the -n side of the pair.
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -122,6 +123,7 @@ def crossing_counts(sim, axis, spacing):
 LIGAMENT = 0.0  # the crack is through when a gap between layers keeps this fraction of its bonds
 
 
+@functools.lru_cache(maxsize=None)  # the fine runs take minutes and two tests read each
 def pull_until_cut(axis, spacing=SPACING, scale=1, ligament=LIGAMENT):
     along, across, strength, modulus, overdrive = CASES[axis]
     along, across = along * scale, across * scale
@@ -149,6 +151,16 @@ def crack_normal(points):
     return vt[-1], sv
 
 
+def crack_plane(sim, n):
+    """The broken pairs, their midpoints, the plane fitted through them (normal and
+    singular values) and its angle to `n` in degrees."""
+    s = sim.scene
+    pairs = sim.broken_pairs()
+    mid = 0.5 * (s.X[pairs[:, 0]] + s.X[pairs[:, 1]])
+    normal, sv = crack_normal(mid)
+    return pairs, mid, normal, sv, math.degrees(math.acos(min(1.0, abs(normal @ n))))
+
+
 def check_crack(axis, scale=1, spacing=SPACING, ligament=LIGAMENT):
     """Pull along `axis` until the crack has formed; assert where and how it lies.
     Returns the measured angle between the crack normal and the mode's normal."""
@@ -164,10 +176,7 @@ def check_crack(axis, scale=1, spacing=SPACING, ligament=LIGAMENT):
     e = s.X[s.neighbours] - s.X[rows]
     e /= np.linalg.norm(e, axis=1)[:, None]
     owners = sim.damaging
-    pairs = sim.broken_pairs()
-    mid = 0.5 * (s.X[pairs[:, 0]] + s.X[pairs[:, 1]])
-    normal, sv = crack_normal(mid)
-    angle = math.degrees(math.acos(min(1.0, abs(normal @ n))))
+    pairs, mid, normal, sv, angle = crack_plane(sim, n)
     layers = np.unique(np.rint(s.X[rows[owners], axis] / spacing - 0.5).astype(int))
     report = (f"pulled along {NAMES[axis]}: v0 {v0:.2f} m/s, crack at {sim.time * 1e6:.3f} us (apex {t_apex * 1e6:.3f} us) "
               f"above layer {cut} of {along}; {len(pairs)} broken pairs, {int(owners.sum())} owner rows in layers "
@@ -237,3 +246,31 @@ def test_crack_orientation_finer(axis):
     (measured: along b 4.0 % left from 2.064 us, along c 5.2 %, owners then in
     layers 45 - 48 of 96, and 43 from 2.089 us)."""
     check_crack(axis, scale=2, ligament=0.10)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("axis", [1, 2])
+def test_fine_transverse_cracks_lie_as_the_mode_says_though_more_layers_fail(axis):
+    """What still holds of the issue's Chang-Chang items at half the spacing, where
+    the full check above fails on other layers failing too: the cut is through in
+    the middle of the bar, about the apex time, and the broken bonds' plane is normal to b
+    (matrix) or c (delamination). Measured: 0.13 deg along b and 0.00 deg along c, the
+    cut above layer 48 of 96 in both, at 1.009 and 0.902 of the apex time; owner layers
+    43-52 along b and 44-48, 52 along c. Along c every owner row also has e . c > 0;
+    along b 314 of 14 508 do not: the delamination mode fires beside the crack (all
+    314 have e . c > 0), so it is not asserted there (docs/decisions.md)."""
+    scale = 2
+    spacing = SPACING / scale
+    sim, cut, t_apex, v0 = pull_until_cut(axis, spacing, scale, 0.10)
+    along = CASES[axis][0] * scale
+    n = np.eye(3)[axis]
+    assert cut is not None
+    *_, angle = crack_plane(sim, n)
+    assert angle < 10.0
+    assert abs(cut + 1 - along / 2) <= 2
+    assert 0.7 * t_apex < sim.time < 1.1 * t_apex
+    if axis == 2:
+        s = sim.scene
+        rows = np.repeat(np.arange(s.n), np.diff(s.offsets))
+        e = s.X[s.neighbours] - s.X[rows]
+        assert np.all(e[sim.damaging] @ n > 0.0)

@@ -106,9 +106,9 @@ def test_3d_column_comes_apart_without_blowing_up(spacing):
     bounded stress and energy. Particles that lose their support leave their bonds
     (debris meets its neighbours through contact); while they stayed bonded, the
     50 um column's rubble gained energy from 4.5 us on and reached 100 GPa at 5.5 us.
-    Measured at 100 um: energy +2.1 % over the run, all of it in steps where bonds
-    break (contact springs that start compressed, F jumping as L loses bonds; see
-    docs/decisions.md); largest stress at the end 0.4 GPa at 50 um."""
+    Measured: energy +1.3 % over the run at 100 um and +1.1 % at 50 um, gained in
+    steps where bonds break (contact springs that start compressed, F jumping as L
+    loses bonds; see docs/decisions.md); largest stress at the end 0.5 and 0.44 GPa."""
     _, three = flyer_plate_pair(spacing)
     r = run(deck_from(three), write=False, progress=False)
     sim = r.state

@@ -97,7 +97,7 @@ def bond_areas(X, volume, offsets, neighbours, gradient_weight, area_scale, Linv
     spall plane differed by up to 0.6 in damage. Of the symmetric choices, the larger
     area keeps the 1D flyer plate's broken-bond count independent of the time step (19
     at CFL 0.3 and 0.15; the mean gave 19 and 21) and the 3D column's energy within
-    2.1 % (the smaller area: 7.8 %). docs/decisions.md"""
+    2.1 % (the smaller area: 7.8 %), measured with viscosity 0.5/1. docs/decisions.md"""
     for i in prange(len(offsets) - 1):
         for k in range(offsets[i], offsets[i + 1]):
             j = neighbours[k]
