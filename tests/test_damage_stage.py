@@ -157,3 +157,23 @@ def test_both_directions_of_a_bond_grow_the_same_damage():
     assert np.array_equal(sim.damage, sim.damage[s.reverse])
     momentum = (s.mass[:, None] * sim.v[: s.n]).sum(axis=0)
     assert np.abs(momentum).max() < 1e-12 * np.abs(s.mass[:, None] * sim.v[: s.n]).sum()
+
+
+def test_a_plane_is_cut_once_every_bond_across_it_has_failed():
+    """sphdmg.analysis.spall on a 3 x 3 x 10 block (support 2.6 spacings): the plane
+    between layers 4 and 5 is crossed by the bonds from layers 3-4 to 5-6, and is a
+    cut only when all of them have failed; the planes beside it, crossed also by
+    bonds that stay, are not."""
+    from sphdmg.analysis.spall import crossing_bonds, cut_planes
+
+    deck = _block(3, 3, damage=False)
+    deck.bodies["block"].geometry.max[2] = 10e-4
+    sim = Simulation(deck)
+    planes = np.arange(1, 10) * 1e-4
+    crossing = crossing_bonds(sim.scene, "block", 2, planes)
+    middle = 4  # the plane at z = 5e-4
+    assert len(cut_planes(sim.damage, crossing)) == 0
+    sim.damage[crossing[middle][:-1]] = 1.0
+    assert len(cut_planes(sim.damage, crossing)) == 0
+    sim.damage[crossing[middle]] = 1.0
+    assert cut_planes(sim.damage, crossing).tolist() == [middle]
