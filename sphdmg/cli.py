@@ -62,10 +62,12 @@ def _parser() -> argparse.ArgumentParser:
                    help=f"reference problems of the accuracy case, of {','.join(_BENCH_PROBLEMS)}")
     b.add_argument("-o", "--output-dir", default=".", help="where bench.json and the PNG go (default: here)")
 
-    pl = sub.add_parser("plot", help="PNG of the gauge histories of an output file")
-    pl.add_argument("h5")
-    pl.add_argument("-o", "--output", help="PNG file (default: beside the HDF5)")
+    pl = sub.add_parser("plot", help="PNG of the gauge histories of one output file, or of several overlaid")
+    pl.add_argument("h5", nargs="+", help="result files; several are overlaid, e.g. runs of one deck with --set")
+    pl.add_argument("-o", "--output", help="PNG file (default: beside the first HDF5)")
     pl.add_argument("--quantity", default="stress_xx")
+    pl.add_argument("--gauge", help="only the gauge of this name")
+    pl.add_argument("--labels", help="legend labels, one per file, separated by commas (default: the file names)")
     return p
 
 
@@ -144,14 +146,19 @@ def _cmd_plugins(args) -> int:
 def _cmd_plot(args) -> int:
     from .io.plot import plot_gauges
 
-    h5 = Path(args.h5)
-    if not h5.exists():
-        return _fail(f"error: h5: no such file '{h5}'", EXIT_INVALID)
-    out = Path(args.output) if args.output else h5.with_name(h5.stem + "_gauges.png")
+    files = [Path(h) for h in args.h5]
+    for h5 in files:
+        if not h5.exists():
+            return _fail(f"error: h5: no such file '{h5}'", EXIT_INVALID)
+    labels = args.labels.split(",") if args.labels else None
+    if labels is not None and len(labels) != len(files):
+        return _fail(f"error: --labels: expected {len(files)} labels, one per file, got {len(labels)}", EXIT_INVALID)
+    out = Path(args.output) if args.output else files[0].with_name(files[0].stem + "_gauges.png")
     try:
-        print(f"gauge plot: {plot_gauges(h5, out, quantity=args.quantity)}")
+        png = plot_gauges(files, out, quantity=args.quantity, labels=labels, gauge=args.gauge)
     except ValueError as exc:
-        return _fail(f"error: --quantity: {exc}", EXIT_INVALID)
+        return _fail(f"error: {'--gauge' if args.gauge else '--quantity'}: {exc}", EXIT_INVALID)
+    print(f"gauge plot: {png}")
     return EXIT_OK
 
 

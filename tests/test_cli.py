@@ -106,3 +106,22 @@ def test_profile_names_the_stages_and_the_kernel_builds_that_ran(tmp_path, capsy
     assert "bond forces" in printed and "damage" not in printed
     with h5py.File(out) as f:
         assert f["summary"].attrs["kernel_builds"] == "serial" and f["summary"].attrs["threads"] == 1
+
+
+def test_plot_overlays_runs_and_checks_its_labels(tmp_path):
+    runs = []
+    for v in (50, 100):
+        out = tmp_path / f"v{v}.h5"
+        r = sphdmg("run", str(EXAMPLES / "elastic_bar_impact_1d.json"), "-o", str(out), "--quiet",
+                   "--set", "time.end=0.5 us", "--set", f"bodies.flyer.velocity=[{v}]")
+        assert r.returncode == 0, r.stderr
+        runs.append(str(out))
+    r = sphdmg("plot", *runs, "--gauge", "mid", "--labels", "50 m/s,100 m/s", "-o", str(tmp_path / "both.png"))
+    assert r.returncode == 0, r.stderr
+    assert (tmp_path / "both.png").stat().st_size > 1000
+    r = sphdmg("plot", *runs, "--labels", "one")
+    assert r.returncode == 2
+    assert r.stderr.strip() == "error: --labels: expected 2 labels, one per file, got 1"
+    r = sphdmg("plot", *runs, "--gauge", "tip")
+    assert r.returncode == 2
+    assert r.stderr.startswith("error: --gauge: no gauge 'tip' recording 'stress_xx' in ")

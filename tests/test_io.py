@@ -200,3 +200,22 @@ def test_progress_redraws_on_a_tty():
     text = stream.getvalue()
     assert text.startswith("\r[") and text.endswith("\n") and text.count("\r") <= 5
     assert "step 999" in text  # close() draws the final state
+
+
+def test_several_result_files_are_overlaid_by_label(result, tmp_path):
+    from sphdmg.io.plot import overlay_curves
+
+    path = result[0]
+    other = tmp_path / "other.h5"
+    other.write_bytes(path.read_bytes())
+    curves, _ = overlay_curves([path, other], "stress_xx", labels=["mode 2", "mode 3"], gauge="front")
+    assert list(curves) == ["mode 2", "mode 3"]
+    curves, _ = overlay_curves([path, other], "stress_xx")
+    # gauges in the file's (alphabetical) order
+    assert list(curves) == ["run: back", "run: front", "other: back", "other: front"]
+    assert list(overlay_curves(path, "stress_xx")[0]) == ["back", "front"]  # one file: by gauge, as before
+    with pytest.raises(ValueError, match="2 labels for 1 files"):
+        overlay_curves([path], "stress_xx", labels=["a", "b"])
+    with pytest.raises(ValueError, match=r"no gauge 'side' recording 'stress_xx' .* \(available: \['back', 'front'\]\)"):
+        overlay_curves(path, "stress_xx", gauge="side")
+    assert plot_gauges([path, other], tmp_path / "both.png", gauge="back").stat().st_size > 1000

@@ -117,3 +117,22 @@ def test_3d_column_comes_apart_without_blowing_up(spacing):
     total = r.energy["total"]
     assert np.max(np.abs(total / total[0] - 1)) < 0.05
     assert np.abs(sim.sigma[: sim.scene.n]).max() < 2e9
+
+
+def test_the_visibility_modes_example_overlays_the_five_traces(tmp_path):
+    """examples/flyer_plate_visibility_modes.py (the paper's Figs. 4 and 6 in one PNG),
+    here at 200 um: one result file per variant, each with the PMMA gauge, and the
+    plot over them."""
+    import importlib.util
+
+    from conftest import EXAMPLES
+    from sphdmg.io.plot import overlay_curves
+
+    spec = importlib.util.spec_from_file_location("visibility_modes", EXAMPLES / "flyer_plate_visibility_modes.py")
+    script = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(script)
+    png = script.main(["-o", str(tmp_path), "--spacing", "2e-4"])
+    assert png.stat().st_size > 1000
+    files = sorted(tmp_path.glob("flyer_plate_variant_*.h5"))
+    curves, _ = overlay_curves(files, "stress_xx", labels=list(script.VARIANTS), gauge="pmma")
+    assert list(curves) == list(script.VARIANTS) and len(curves) == 5
