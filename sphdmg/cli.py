@@ -41,6 +41,18 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.add_argument("--profile", action="store_true", help="time each stage of the step and print the shares")
 
+    c = sub.add_parser("compare", help="run a deck in several variants: table of their outcomes and overlaid gauges")
+    c.add_argument("deck")
+    c.add_argument("--vary", action="append", required=True, metavar="PATH=V1,V2,...",
+                   help="one axis of variants, e.g. --vary bodies.target.damage.visibility.mode=1,2,3; "
+                        "several axes give every combination")
+    c.add_argument("--set", action="append", default=[], metavar="PATH=VALUE",
+                   help="override a deck field in every variant (repeatable)")
+    c.add_argument("-o", "--output-dir", default=".", help="where the variants' HDF5, the table and the PNG go")
+    c.add_argument("--gauge", help="the gauge compared and plotted (default: the deck's first)")
+    c.add_argument("--quantity", help="its recorded quantity (default: the first it records)")
+    c.add_argument("--quiet", action="store_true", help="no progress bars")
+
     v = sub.add_parser("validate", help="check a deck and print what it builds")
     v.add_argument("deck")
     v.add_argument("--set", action="append", default=[], metavar="PATH=VALUE")
@@ -113,6 +125,14 @@ def _cmd_run(args) -> int:
         png = plot_gauges(result.output, result.output.with_name(result.output.stem + "_gauges.png"))
         print(f"gauge plot: {png}")
     return EXIT_OK if result.summary["status"] == "completed" else EXIT_FAILED
+
+
+def _cmd_compare(args) -> int:
+    from .compare import compare, variants_of
+
+    rows = compare(args.deck, variants_of(args.vary), args.output_dir, overrides=args.set, gauge=args.gauge,
+                   quantity=args.quantity, progress=not args.quiet)
+    return EXIT_OK if all(r["status"] == "completed" for r in rows) else EXIT_FAILED
 
 
 def _cmd_schema(args) -> int:
@@ -197,7 +217,7 @@ def _cmd_bench(args) -> int:
 
 
 _COMMANDS = {"run": _cmd_run, "bench": _cmd_bench, "validate": _cmd_validate, "schema": _cmd_schema, "plot": _cmd_plot,
-             "plugins": _cmd_plugins}
+             "plugins": _cmd_plugins, "compare": _cmd_compare}
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -121,18 +121,18 @@ def test_3d_column_comes_apart_without_blowing_up(spacing):
 
 def test_the_visibility_modes_example_overlays_the_five_traces(tmp_path):
     """examples/flyer_plate_visibility_modes.py (the paper's Figs. 4 and 6 in one PNG),
-    here at 200 um: one result file per variant, each with the PMMA gauge, and the
-    plot over them."""
+    here at 200 um: one result per variant, in order, and the plot over them; the
+    variant without damage breaks no bond, the others do."""
     import importlib.util
 
     from conftest import EXAMPLES
-    from sphdmg.io.plot import overlay_curves
 
     spec = importlib.util.spec_from_file_location("visibility_modes", EXAMPLES / "flyer_plate_visibility_modes.py")
     script = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(script)
-    png = script.main(["-o", str(tmp_path), "--spacing", "2e-4"])
-    assert png.stat().st_size > 1000
-    files = sorted(tmp_path.glob("flyer_plate_variant_*.h5"))
-    curves, _ = overlay_curves(files, "stress_xx", labels=list(script.VARIANTS), gauge="pmma")
-    assert list(curves) == list(script.VARIANTS) and len(curves) == 5
+    rows = script.main(["-o", str(tmp_path), "--spacing", "2e-4"])
+    assert [r["variant"] for r in rows] == list(script.VARIANTS)
+    assert all(r["status"] == "completed" for r in rows)
+    without, *damaged = (r["broken_bonds"] for r in rows)
+    assert without is None and all(b > 0 for b in damaged)
+    assert (tmp_path / "flyer_plate_1d_compare.png").stat().st_size > 1000

@@ -1,0 +1,129 @@
+"""`sphdmg compare`: one deck in several variants, side by side (DESIGN §6).
+
+Each `--vary PATH=V1,V2,...` is one axis of variants, and the variants are every
+combination of the axes: `--vary bodies.target.damage.visibility.mode=1,2,3` runs
+the deck three times. Every variant is validated before the first runs, so a bad
+value exits 2 naming its field without a run wasted.
+
+Each variant is written to `DIR/<deck>_<k>.h5` as it completes, so an interrupted
+comparison keeps what it ran. The table gives each variant's broken bonds, first
+bond failure, steps, wall time, and the L1 distance of its gauge history from the
+first variant's. The table also goes to `DIR/<deck>_compare.json`, and the overlaid
+gauges to `DIR/<deck>_compare.png`.
+"""
+
+from __future__ import annotations
+
+import copy
+import itertools
+import json
+from pathlib import Path
+
+import numpy as np
+
+from .deck.load import DeckError, apply_overrides, parse_deck, read_deck_data
+
+
+def parse_vary(text: str) -> tuple[str, list[str]]:
+    """`PATH=V1,V2,...` -> (PATH, ["PATH=V1", "PATH=V2", ...]) as `--set` overrides.
+    The values are read as one JSON list when they parse as one (numbers, null,
+    quoted strings, lists: `1,2`, `null,[0,1]`), else split at the commas as plain
+    strings (`max_stress,von_mises`)."""
+    if "=" not in text:
+        raise DeckError([(text, "a variation is PATH=V1,V2,..., e.g. bodies.target.damage.visibility.mode=1,2,3")],
+                        "--vary")
+    path, raw = text.split("=", 1)
+    try:
+        values = [json.dumps(v) for v in json.loads(f"[{raw}]")]
+    except ValueError:
+        values = [v.strip() for v in raw.split(",")]
+    if not values or any(v == "" for v in values):
+        raise DeckError([(path, f"expected values separated by commas, got {raw!r}")], "--vary")
+    return path, [f"{path}={v}" for v in values]
+
+
+def variants_of(axes: list[str]) -> dict[str, list[str]]:
+    """{label: overrides} for every combination of the `--vary` axes, in order."""
+    parsed = [parse_vary(a)[1] for a in axes]
+    return {"; ".join(combo): list(combo) for combo in itertools.product(*parsed)}
+
+
+def gauge_distance(reference: tuple[np.ndarray, np.ndarray], other: tuple[np.ndarray, np.ndarray]) -> float:
+    """L1 distance of `other` from `reference` over the reference's times, per the
+    reference's largest magnitude and duration (0.05: 5 % of the peak, on average)."""
+    t, a = reference
+    b = np.interp(t, *other)
+    scale = np.max(np.abs(a)) * (t[-1] - t[0])
+    return float(np.trapezoid(np.abs(a - b), t) / scale) if scale > 0 else 0.0
+
+
+def compare(deck_path, variants: dict[str, list[str]], output_dir, overrides: list[str] = (),
+            gauge: str | None = None, quantity: str | None = None, reference=None, progress: bool = True,
+            say=print) -> list[dict]:
+    """Run `deck_path` once per variant ({label: overrides}, after the common
+    `overrides`); return the table's rows. `gauge` and `quantity` pick the history
+    that is compared and plotted (default: the deck's first gauge and the first
+    quantity it records); `reference` adds dashed curves to the plot, as in
+    `io.plot.plot_gauges`."""
+    from .io.plot import plot_gauges
+    from .simulation import RunError, run
+
+    deck_path = Path(deck_path)
+    out = Path(output_dir)
+    base = read_deck_data(deck_path)
+    decks = {}
+    for label, changes in variants.items():  # all validated before anything runs
+        try:
+            # apply_overrides edits the dict it is given
+            decks[label] = parse_deck(apply_overrides(copy.deepcopy(base), list(overrides) + changes), str(deck_path))
+        except DeckError as exc:
+            raise DeckError(exc.issues, f"{exc.source or deck_path} (variant {label})") from None
+    first = next(iter(decks.values()))
+    if first.gauges:
+        gauge = gauge or next(iter(first.gauges))
+        if gauge not in first.gauges:
+            raise DeckError([("--gauge", f"the deck has no gauge {gauge!r}; it has {', '.join(first.gauges)}")])
+        quantity = quantity or first.gauges[gauge].record[0]
+    out.mkdir(parents=True, exist_ok=True)
+    rows, files, baseline = [], [], None
+    for k, (label, deck) in enumerate(decks.items()):
+        say(f"[{k + 1}/{len(decks)}] {label}")
+        path = out / f"{deck_path.stem}_{k}.h5"
+        try:
+            result = run(deck, output=path, progress=progress)
+            summary, status = result.summary, result.summary["status"]
+        except RunError as exc:
+            say(f"  run failed: {exc}")
+            rows.append({"variant": label, "status": "failed", "file": str(path)})
+            continue
+        row = {"variant": label, "status": status, "file": str(path), "steps": summary["steps"],
+               "wall_time": summary["wall_time"], "broken_bonds": summary.get("broken_bonds"),
+               "first_bond_failure": summary.get("first_bond_failure")}
+        if gauge and quantity in result.gauges.get(gauge, {}):
+            history = (result.gauges[gauge]["time"], result.gauges[gauge][quantity])
+            baseline = baseline or history
+            row["gauge_distance"] = gauge_distance(baseline, history)
+            files.append((label, path))
+        rows.append(row)
+    (out / f"{deck_path.stem}_compare.json").write_text(json.dumps(
+        {"deck": str(deck_path), "gauge": gauge, "quantity": quantity, "variants": rows}, indent=1))
+    say(format_table(rows, gauge, quantity))
+    if files:
+        png = plot_gauges([p for _, p in files], out / f"{deck_path.stem}_compare.png", quantity=quantity,
+                          labels=[label for label, _ in files], gauge=gauge, reference=reference)
+        say(f"gauge plot: {png}")
+    return rows
+
+
+def format_table(rows: list[dict], gauge: str | None, quantity: str | None) -> str:
+    def cell(row, key, fmt):
+        value = row.get(key)
+        return "-" if value is None or (key == "first_bond_failure" and value < 0) else fmt(value)
+
+    head = ["variant", "status", "broken bonds", "first failure (us)", "steps", "wall (s)",
+            f"{gauge} {quantity} vs first (L1 %)" if gauge else "gauge"]
+    body = [[r["variant"], r["status"], cell(r, "broken_bonds", str), cell(r, "first_bond_failure", lambda v: f"{v * 1e6:.4f}"),
+             cell(r, "steps", str), cell(r, "wall_time", lambda v: f"{v:.2f}"),
+             cell(r, "gauge_distance", lambda v: f"{100 * v:.2f}")] for r in rows]
+    widths = [max(len(line[c]) for line in [head, *body]) for c in range(len(head))]
+    return "\n".join("  ".join(c.ljust(w) for c, w in zip(line, widths)).rstrip() for line in [head, *body])

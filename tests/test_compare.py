@@ -1,0 +1,71 @@
+"""`sphdmg compare`: variants from --vary axes, validated before any run, a table,
+the overlaid gauges, and the exact errors a user sees for a bad variation."""
+
+import json
+
+import h5py
+import numpy as np
+import pytest
+
+from conftest import EXAMPLES
+from sphdmg import cli
+from sphdmg.compare import gauge_distance, parse_vary, variants_of
+from sphdmg.deck.load import DeckError
+
+
+def test_values_are_json_where_they_parse_and_plain_strings_otherwise():
+    assert parse_vary("bodies.target.damage.visibility.mode=1,2,3")[1] == [
+        "bodies.target.damage.visibility.mode=1", "bodies.target.damage.visibility.mode=2",
+        "bodies.target.damage.visibility.mode=3"]
+    assert parse_vary("a.law=max_stress,von_mises")[1] == ["a.law=max_stress", "a.law=von_mises"]
+    assert parse_vary("v=null,[0, 1]")[1] == ["v=null", "v=[0, 1]"]
+
+
+def test_every_combination_of_the_axes_is_a_variant_in_order():
+    v = variants_of(["a=1,2", "b=x,y"])
+    assert list(v) == ["a=1; b=x", "a=1; b=y", "a=2; b=x", "a=2; b=y"]
+    assert v["a=2; b=x"] == ["a=2", "b=x"]
+
+
+def test_a_bad_variation_names_what_is_expected():
+    with pytest.raises(DeckError) as err:
+        parse_vary("mode")
+    assert str(err.value) == ("invalid deck --vary:\n  mode: a variation is PATH=V1,V2,..., "
+                              "e.g. bodies.target.damage.visibility.mode=1,2,3")
+    with pytest.raises(DeckError) as err:
+        parse_vary("a.b=1,,2")
+    assert str(err.value) == "invalid deck --vary:\n  a.b: expected values separated by commas, got '1,,2'"
+
+
+def test_gauge_distance_is_the_mean_gap_per_peak():
+    t = np.linspace(0.0, 1.0, 101)
+    a = np.sin(np.pi * t)
+    assert gauge_distance((t, a), (t, a)) == 0.0
+    assert gauge_distance((t, a), (t, a + 0.05)) == pytest.approx(0.05)
+
+
+def test_compare_runs_each_variant_and_writes_table_and_plot(tmp_path, capsys):
+    code = cli.main(["compare", str(EXAMPLES / "elastic_bar_impact_1d.json"), "--vary", "bodies.flyer.velocity=[50],[100]",
+                     "--set", "time.end=2 us", "-o", str(tmp_path), "--quiet"])
+    assert code == 0
+    table = json.loads((tmp_path / "elastic_bar_impact_1d_compare.json").read_text())
+    assert table["gauge"] == "mid" and table["quantity"] == "stress_xx"
+    rows = table["variants"]
+    assert [r["variant"] for r in rows] == ["bodies.flyer.velocity=[50]", "bodies.flyer.velocity=[100]"]
+    assert rows[0]["gauge_distance"] == 0.0
+    # elastic: twice the impact speed, twice the stress history, so the second lies as far
+    # from the first as the first's own mean magnitude (SVK's nonlinearity: under 1 %)
+    with h5py.File(rows[0]["file"]) as f:
+        t, s = f["gauges/mid/time"][()], f["gauges/mid/stress_xx"][()]
+    assert rows[1]["gauge_distance"] == pytest.approx(gauge_distance((t, s), (t, 2 * s)), rel=0.02)
+    assert (tmp_path / "elastic_bar_impact_1d_compare.png").stat().st_size > 1000
+    assert "bodies.flyer.velocity=[100]" in capsys.readouterr().out
+
+
+def test_a_variant_that_does_not_validate_stops_the_comparison_before_any_run(tmp_path, capsys):
+    code = cli.main(["compare", str(EXAMPLES / "elastic_bar_impact_1d.json"), "--vary", "time.cfl=0.3,2",
+                     "-o", str(tmp_path), "--quiet"])
+    assert code == 2
+    assert capsys.readouterr().err.strip().endswith(
+        "elastic_bar_impact_1d.json (variant time.cfl=2):\n  time.cfl: must be at most 1.0, got 2")
+    assert not list(tmp_path.glob("*.h5"))
