@@ -16,7 +16,7 @@ import argparse
 from pathlib import Path
 
 from sphdmg.analysis.reference import reference_history
-from sphdmg.compare import compare
+from sphdmg.tools.compare import compare
 
 DECK = Path(__file__).with_name("flyer_plate_1d.json")
 

@@ -53,6 +53,16 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("--quantity", help="its recorded quantity (default: the first it records)")
     c.add_argument("--quiet", action="store_true", help="no progress bars")
 
+    w = sub.add_parser("sweep", help="run a deck at several resolutions: how its gauge converges")
+    w.add_argument("deck")
+    w.add_argument("--refine", default="1,2,4", help="factors every spacing is divided by (default: 1,2,4)")
+    w.add_argument("--set", action="append", default=[], metavar="PATH=VALUE",
+                   help="override a deck field at every resolution (repeatable)")
+    w.add_argument("-o", "--output-dir", default=".", help="where the runs' HDF5, the table and the PNG go")
+    w.add_argument("--gauge", help="the gauge compared and plotted (default: the deck's first)")
+    w.add_argument("--quantity", help="its recorded quantity (default: the first it records)")
+    w.add_argument("--quiet", action="store_true", help="no progress bars")
+
     v = sub.add_parser("validate", help="check a deck and print what it builds")
     v.add_argument("deck")
     v.add_argument("--set", action="append", default=[], metavar="PATH=VALUE")
@@ -128,10 +138,18 @@ def _cmd_run(args) -> int:
 
 
 def _cmd_compare(args) -> int:
-    from .compare import compare, variants_of
+    from .tools.compare import compare, variants_of
 
     rows = compare(args.deck, variants_of(args.vary), args.output_dir, overrides=args.set, gauge=args.gauge,
                    quantity=args.quantity, progress=not args.quiet)
+    return EXIT_OK if all(r["status"] == "completed" for r in rows) else EXIT_FAILED
+
+
+def _cmd_sweep(args) -> int:
+    from .tools.sweep import parse_refinements, sweep
+
+    rows = sweep(args.deck, parse_refinements(args.refine), args.output_dir, overrides=args.set, gauge=args.gauge,
+                 quantity=args.quantity, progress=not args.quiet)
     return EXIT_OK if all(r["status"] == "completed" for r in rows) else EXIT_FAILED
 
 
@@ -217,7 +235,7 @@ def _cmd_bench(args) -> int:
 
 
 _COMMANDS = {"run": _cmd_run, "bench": _cmd_bench, "validate": _cmd_validate, "schema": _cmd_schema, "plot": _cmd_plot,
-             "plugins": _cmd_plugins, "compare": _cmd_compare}
+             "plugins": _cmd_plugins, "compare": _cmd_compare, "sweep": _cmd_sweep}
 
 
 def main(argv: list[str] | None = None) -> int:

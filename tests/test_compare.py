@@ -9,7 +9,7 @@ import pytest
 
 from conftest import EXAMPLES
 from sphdmg import cli
-from sphdmg.compare import gauge_distance, parse_vary, variants_of
+from sphdmg.tools.compare import gauge_distance, parse_vary, variants_of
 from sphdmg.deck.load import DeckError
 
 
@@ -69,3 +69,34 @@ def test_a_variant_that_does_not_validate_stops_the_comparison_before_any_run(tm
     assert capsys.readouterr().err.strip().endswith(
         "elastic_bar_impact_1d.json (variant time.cfl=2):\n  time.cfl: must be at most 1.0, got 2")
     assert not list(tmp_path.glob("*.h5"))
+
+
+def test_sweep_divides_every_spacing_and_reads_orders_from_the_distances():
+    from sphdmg.tools.sweep import observed_orders, parse_refinements, refinement_variants
+
+    assert parse_refinements("1,2,4") == [1.0, 2.0, 4.0]
+    with pytest.raises(DeckError) as err:
+        parse_refinements("2,1")
+    assert str(err.value) == ("invalid deck:\n  --refine: expected two or more increasing factors > 0 separated by "
+                              "commas, e.g. 1,2,4; got '2,1'")
+    variants = refinement_variants(EXAMPLES / "elastic_bar_impact_1d.json", [1.0, 2.0])
+    assert variants["spacing / 2"] == ["bodies.flyer.spacing=2.5e-05", "bodies.target.spacing=2.5e-05"]
+    # distances from the finest falling as h^2 give order 2; the last two rows have no finer pair
+    rows = [{"gauge_distance": d} for d in (0.4, 0.1, 0.025, 0.0)]
+    observed_orders(rows, [1.0, 2.0, 4.0, 8.0])
+    assert [r.get("order") for r in rows] == [pytest.approx(2.0), pytest.approx(2.0), None, None]
+
+
+def test_sweep_runs_the_deck_at_each_resolution(tmp_path):
+    code = cli.main(["sweep", str(EXAMPLES / "elastic_bar_impact_1d.json"), "--refine", "1,2,4", "--quiet",
+                     "--set", "time.end=2.8 us", "--set", "bodies.flyer.spacing=2e-4", "--set", "bodies.target.spacing=2e-4",
+                     "-o", str(tmp_path)])
+    assert code == 0
+    table = json.loads((tmp_path / "elastic_bar_impact_1d_sweep.json").read_text())
+    rows = table["variants"]
+    assert table["against"] == "last" and [r["particles"] for r in rows] == [75, 150, 300]
+    # the L1 error of a step wave falls with the spacing, and the finest is its own reference
+    assert rows[0]["gauge_distance"] > rows[1]["gauge_distance"] > rows[2]["gauge_distance"] == 0.0
+    # measured 1.32 here, 0.97 against a fourth level: a step converges at about first order in L1
+    assert 0.5 < rows[0]["order"] < 2.0
+    assert (tmp_path / "elastic_bar_impact_1d_sweep.png").stat().st_size > 1000

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .deck.load import DeckError, apply_overrides, parse_deck, read_deck_data
+from ..deck.load import DeckError, apply_overrides, parse_deck, read_deck_data
 
 
 def parse_vary(text: str) -> tuple[str, list[str]]:
@@ -59,14 +59,16 @@ def gauge_distance(reference: tuple[np.ndarray, np.ndarray], other: tuple[np.nda
 
 def compare(deck_path, variants: dict[str, list[str]], output_dir, overrides: list[str] = (),
             gauge: str | None = None, quantity: str | None = None, reference=None, progress: bool = True,
-            say=print) -> list[dict]:
+            say=print, against: str = "first", name: str = "compare", annotate=None) -> list[dict]:
     """Run `deck_path` once per variant ({label: overrides}, after the common
     `overrides`); return the table's rows. `gauge` and `quantity` pick the history
     that is compared and plotted (default: the deck's first gauge and the first
-    quantity it records); `reference` adds dashed curves to the plot, as in
-    `io.plot.plot_gauges`."""
-    from .io.plot import plot_gauges
-    from .simulation import RunError, run
+    quantity it records), and its distance is taken from the `against` = "first" or
+    "last" variant's; `reference` adds dashed curves to the plot, as in
+    `io.plot.plot_gauges`. `annotate(rows)` may add columns before the table is
+    saved and printed. The table and the plot are named `<deck>_<name>`."""
+    from ..io.plot import plot_gauges
+    from ..simulation import RunError, run
 
     deck_path = Path(deck_path)
     out = Path(output_dir)
@@ -85,7 +87,7 @@ def compare(deck_path, variants: dict[str, list[str]], output_dir, overrides: li
             raise DeckError([("--gauge", f"the deck has no gauge {gauge!r}; it has {', '.join(first.gauges)}")])
         quantity = quantity or first.gauges[gauge].record[0]
     out.mkdir(parents=True, exist_ok=True)
-    rows, files, baseline = [], [], None
+    rows, files, histories = [], [], {}
     for k, (label, deck) in enumerate(decks.items()):
         say(f"[{k + 1}/{len(decks)}] {label}")
         path = out / f"{deck_path.stem}_{k}.h5"
@@ -96,34 +98,43 @@ def compare(deck_path, variants: dict[str, list[str]], output_dir, overrides: li
             say(f"  run failed: {exc}")
             rows.append({"variant": label, "status": "failed", "file": str(path)})
             continue
-        row = {"variant": label, "status": status, "file": str(path), "steps": summary["steps"],
-               "wall_time": summary["wall_time"], "broken_bonds": summary.get("broken_bonds"),
-               "first_bond_failure": summary.get("first_bond_failure")}
+        row = {"variant": label, "status": status, "file": str(path), "particles": summary["particles"],
+               "steps": summary["steps"], "wall_time": summary["wall_time"],
+               "broken_bonds": summary.get("broken_bonds"), "first_bond_failure": summary.get("first_bond_failure")}
         if gauge and quantity in result.gauges.get(gauge, {}):
-            history = (result.gauges[gauge]["time"], result.gauges[gauge][quantity])
-            baseline = baseline or history
-            row["gauge_distance"] = gauge_distance(baseline, history)
+            histories[label] = (result.gauges[gauge]["time"], result.gauges[gauge][quantity])
             files.append((label, path))
         rows.append(row)
-    (out / f"{deck_path.stem}_compare.json").write_text(json.dumps(
-        {"deck": str(deck_path), "gauge": gauge, "quantity": quantity, "variants": rows}, indent=1))
-    say(format_table(rows, gauge, quantity))
+    if histories:
+        baseline = histories[list(histories)[0 if against == "first" else -1]]
+        for row in rows:
+            if row["variant"] in histories:
+                row["gauge_distance"] = gauge_distance(baseline, histories[row["variant"]])
+    if annotate is not None:
+        annotate(rows)
+    (out / f"{deck_path.stem}_{name}.json").write_text(json.dumps(
+        {"deck": str(deck_path), "gauge": gauge, "quantity": quantity, "against": against, "variants": rows},
+        indent=1))
+    say(format_table(rows, gauge, quantity, against))
     if files:
-        png = plot_gauges([p for _, p in files], out / f"{deck_path.stem}_compare.png", quantity=quantity,
+        png = plot_gauges([p for _, p in files], out / f"{deck_path.stem}_{name}.png", quantity=quantity,
                           labels=[label for label, _ in files], gauge=gauge, reference=reference)
         say(f"gauge plot: {png}")
     return rows
 
 
-def format_table(rows: list[dict], gauge: str | None, quantity: str | None) -> str:
+def format_table(rows: list[dict], gauge: str | None, quantity: str | None, against: str = "first") -> str:
     def cell(row, key, fmt):
         value = row.get(key)
         return "-" if value is None or (key == "first_bond_failure" and value < 0) else fmt(value)
 
-    head = ["variant", "status", "broken bonds", "first failure (us)", "steps", "wall (s)",
-            f"{gauge} {quantity} vs first (L1 %)" if gauge else "gauge"]
-    body = [[r["variant"], r["status"], cell(r, "broken_bonds", str), cell(r, "first_bond_failure", lambda v: f"{v * 1e6:.4f}"),
+    extra = [k for k in ("order",) if any(k in r for r in rows)]
+    head = ["variant", "status", "particles", "broken bonds", "first failure (us)", "steps", "wall (s)",
+            f"{gauge} {quantity} vs {against} (L1 %)" if gauge else "gauge", *extra]
+    body = [[r["variant"], r["status"], cell(r, "particles", str), cell(r, "broken_bonds", str),
+             cell(r, "first_bond_failure", lambda v: f"{v * 1e6:.4f}"),
              cell(r, "steps", str), cell(r, "wall_time", lambda v: f"{v:.2f}"),
-             cell(r, "gauge_distance", lambda v: f"{100 * v:.2f}")] for r in rows]
+             cell(r, "gauge_distance", lambda v: f"{100 * v:.2f}"), *(cell(r, k, lambda v: f"{v:.2f}") for k in extra)]
+            for r in rows]
     widths = [max(len(line[c]) for line in [head, *body]) for c in range(len(head))]
     return "\n".join("  ".join(c.ljust(w) for c, w in zip(line, widths)).rstrip() for line in [head, *body])
