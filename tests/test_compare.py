@@ -100,3 +100,12 @@ def test_sweep_runs_the_deck_at_each_resolution(tmp_path):
     # measured 1.32 here, 0.97 against a fourth level: a step converges at about first order in L1
     assert 0.5 < rows[0]["order"] < 2.0
     assert (tmp_path / "elastic_bar_impact_1d_sweep.png").stat().st_size > 1000
+
+
+def test_a_gauge_or_quantity_the_deck_does_not_record_exits_2(tmp_path, capsys):
+    deck = str(EXAMPLES / "elastic_bar_impact_1d.json")
+    assert cli.main(["compare", deck, "--vary", "time.cfl=0.3", "--gauge", "tip", "-o", str(tmp_path)]) == 2
+    assert capsys.readouterr().err.strip() == "invalid deck:\n  --gauge: the deck has no gauge 'tip'; it has mid"
+    assert cli.main(["compare", deck, "--vary", "time.cfl=0.3", "--quantity", "pressure", "-o", str(tmp_path)]) == 2
+    assert capsys.readouterr().err.strip() == ("invalid deck:\n  --quantity: gauge 'mid' records stress_xx, "
+                                               "velocity_x, not 'pressure'")

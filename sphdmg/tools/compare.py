@@ -6,7 +6,8 @@ the deck three times. Every variant is validated before the first runs, so a bad
 value exits 2 naming its field without a run wasted.
 
 Each variant is written to `DIR/<deck>_<k>.h5` as it completes, so an interrupted
-comparison keeps what it ran. The table gives each variant's broken bonds, first
+comparison keeps what it ran; Ctrl-C ends the variant running and the comparison,
+and the table covers what ran. The table gives each variant's broken bonds, first
 bond failure, steps, wall time, and the L1 distance of its gauge history from the
 first variant's. The table also goes to `DIR/<deck>_compare.json`, and the overlaid
 gauges to `DIR/<deck>_compare.png`.
@@ -81,11 +82,14 @@ def compare(deck_path, variants: dict[str, list[str]], output_dir, overrides: li
         except DeckError as exc:
             raise DeckError(exc.issues, f"{exc.source or deck_path} (variant {label})") from None
     first = next(iter(decks.values()))
-    if first.gauges:
+    if first.gauges or gauge:
         gauge = gauge or next(iter(first.gauges))
         if gauge not in first.gauges:
-            raise DeckError([("--gauge", f"the deck has no gauge {gauge!r}; it has {', '.join(first.gauges)}")])
-        quantity = quantity or first.gauges[gauge].record[0]
+            raise DeckError([("--gauge", f"the deck has no gauge {gauge!r}; it has {', '.join(first.gauges) or 'none'}")])
+        recorded = first.gauges[gauge].record
+        quantity = quantity or recorded[0]
+        if quantity not in recorded:
+            raise DeckError([("--quantity", f"gauge {gauge!r} records {', '.join(recorded)}, not {quantity!r}")])
     out.mkdir(parents=True, exist_ok=True)
     rows, files, histories = [], [], {}
     for k, (label, deck) in enumerate(decks.items()):
@@ -105,6 +109,8 @@ def compare(deck_path, variants: dict[str, list[str]], output_dir, overrides: li
             histories[label] = (result.gauges[gauge]["time"], result.gauges[gauge][quantity])
             files.append((label, path))
         rows.append(row)
+        if status == "interrupted":  # Ctrl-C stops the comparison, not only this variant
+            break
     if histories:
         baseline = histories[list(histories)[0 if against == "first" else -1]]
         for row in rows:
