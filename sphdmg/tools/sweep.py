@@ -5,7 +5,8 @@ particles in 3D). Each run's gauge history is compared with the finest run's (L1
 per peak, as in `sphdmg compare`), and each pair of successive coarser runs gives
 an observed order of convergence, p = log(d_k / d_k+1) / log(r_k+1 / r_k) with d
 the distance to the finest and r the refinement: 1 for a first-order scheme, 2 for
-a second-order one, whatever the error's size.
+a second-order one, whatever the error's size. The finest run is not exact, so p
+comes out high unless it is much finer than the pair (docs/decisions.md, Tools).
 """
 
 from __future__ import annotations
