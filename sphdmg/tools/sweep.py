@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 
-from ..deck.load import DeckError, read_deck_data, parse_deck
+from ..deck.load import DeckError, apply_overrides, parse_deck, read_deck_data
 from .compare import compare
 
 
@@ -31,8 +31,6 @@ def parse_refinements(text: str) -> list[float]:
 
 def refinement_variants(deck_path, factors: list[float], overrides: list[str] = ()) -> dict[str, list[str]]:
     """{label: overrides} that divide every body's spacing by each factor."""
-    from ..deck.load import apply_overrides
-
     deck = parse_deck(apply_overrides(read_deck_data(deck_path), list(overrides)), str(deck_path))
     return {f"spacing / {f:g}": [f"bodies.{name}.spacing={body.spacing / f!r}" for name, body in deck.bodies.items()]
             for f in factors}
