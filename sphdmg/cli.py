@@ -46,22 +46,12 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("--vary", action="append", required=True, metavar="PATH=V1,V2,...",
                    help="one axis of variants, e.g. --vary bodies.target.damage.visibility.mode=1,2,3; "
                         "several axes give every combination")
-    c.add_argument("--set", action="append", default=[], metavar="PATH=VALUE",
-                   help="override a deck field in every variant (repeatable)")
-    c.add_argument("-o", "--output-dir", default=".", help="where the variants' HDF5, the table and the PNG go")
-    c.add_argument("--gauge", help="the gauge compared and plotted (default: the deck's first)")
-    c.add_argument("--quantity", help="its recorded quantity (default: the first it records)")
-    c.add_argument("--quiet", action="store_true", help="no progress bars")
+    _many_runs_options(c)
 
     w = sub.add_parser("sweep", help="run a deck at several resolutions: how its gauge converges")
     w.add_argument("deck")
     w.add_argument("--refine", default="1,2,4", help="factors every spacing is divided by (default: 1,2,4)")
-    w.add_argument("--set", action="append", default=[], metavar="PATH=VALUE",
-                   help="override a deck field at every resolution (repeatable)")
-    w.add_argument("-o", "--output-dir", default=".", help="where the runs' HDF5, the table and the PNG go")
-    w.add_argument("--gauge", help="the gauge compared and plotted (default: the deck's first)")
-    w.add_argument("--quantity", help="its recorded quantity (default: the first it records)")
-    w.add_argument("--quiet", action="store_true", help="no progress bars")
+    _many_runs_options(w)
 
     v = sub.add_parser("validate", help="check a deck and print what it builds")
     v.add_argument("deck")
@@ -91,6 +81,16 @@ def _parser() -> argparse.ArgumentParser:
     pl.add_argument("--gauge", help="only the gauge of this name")
     pl.add_argument("--labels", help="legend labels, one per file, separated by commas (default: the file names)")
     return p
+
+
+def _many_runs_options(parser):
+    """The options `compare` and `sweep` share: each runs one deck several times."""
+    parser.add_argument("--set", action="append", default=[], metavar="PATH=VALUE",
+                        help="override a deck field in every run (repeatable)")
+    parser.add_argument("-o", "--output-dir", default=".", help="where the runs' HDF5, the table and the PNG go")
+    parser.add_argument("--gauge", help="the gauge compared and plotted (default: the deck's first)")
+    parser.add_argument("--quantity", help="its recorded quantity (default: the first it records)")
+    parser.add_argument("--quiet", action="store_true", help="no progress bars")
 
 
 def _fail(message: str, code: int) -> int:
