@@ -68,22 +68,22 @@ def overlay_curves(h5_paths, quantity: str, labels: list[str] | None = None, gau
         raise ValueError(f"{len(labels)} labels for {len(paths)} files")
     curves, titles = {}, []
     for path, label in zip(paths, labels):
-        mine, available = _gauge_curves(path, quantity, gauge)
+        mine, available, title = _gauge_curves(path, quantity, gauge)
         if not mine:
             wanted = f"gauge {gauge!r} recording {quantity!r}" if gauge else f"gauge recording {quantity!r}"
             raise ValueError(f"no {wanted} in {path} (available: {sorted(available) or 'none'})")
         for name, curve in mine.items():
             curves[name if len(paths) == 1 else (label if len(mine) == 1 else f"{label}: {name}")] = curve
-        with h5py.File(path, "r") as f:
-            titles.append(_title(f.attrs.get("deck"), path.stem))
+        titles.append(title)
     return curves, titles
 
 
 def _gauge_curves(path: Path, quantity: str, gauge: str | None):
-    """{gauge name: (time, values)} of the file's gauges that record `quantity`, and
-    what the file's gauges record (or, with `gauge`, which gauges it has)."""
+    """{gauge name: (time, values)} of the file's gauges that record `quantity`, what
+    the file's gauges record (or, with `gauge`, which gauges it has), and its deck's title."""
     curves, available = {}, set()
     with h5py.File(path, "r") as f:
+        title = _title(f.attrs.get("deck"), path.stem)
         for name, g in f.get("gauges", {}).items():
             if gauge is not None and name != gauge:
                 available.add(name)
@@ -91,7 +91,7 @@ def _gauge_curves(path: Path, quantity: str, gauge: str | None):
             available.update(set(g.keys()) - {"time"})
             if quantity in g and "time" in g:
                 curves[name] = (g["time"][()], g[quantity][()])
-    return curves, available
+    return curves, available, title
 
 
 def _title(deck, fallback: str) -> str:
