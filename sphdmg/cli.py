@@ -12,7 +12,7 @@ import sys
 from pathlib import Path
 
 from . import __version__
-from .bench import CASES as _BENCH_CASES, PROBLEMS as _BENCH_PROBLEMS
+from .tools.bench import CASES as _BENCH_CASES, PROBLEMS as _BENCH_PROBLEMS
 
 EXIT_OK, EXIT_FAILED, EXIT_INVALID = 0, 1, 2
 
@@ -211,7 +211,7 @@ def _int_list(text: str, option: str) -> list[int]:
 
 
 def _cmd_bench(args) -> int:
-    from .bench import run_bench
+    from .tools.bench import run_bench
 
     try:
         sizes, threads = _int_list(args.sizes, "--sizes"), _int_list(args.threads, "--threads")

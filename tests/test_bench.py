@@ -42,7 +42,7 @@ def test_bench_bad_options_exit_2(tmp_path):
 
 
 def test_front_check_marks_a_default_beaten_in_both_error_and_time():
-    from sphdmg.bench.accuracy import Point, front_check
+    from sphdmg.tools.bench.accuracy import Point, front_check
 
     points = [Point("p", "coarse", "default", 0.10, 1.0), Point("p", "coarse", "other", 0.08, 0.9),
               Point("p", "fine", "default", 0.05, 2.0), Point("p", "fine", "other", 0.06, 1.5),
@@ -55,7 +55,7 @@ def test_front_check_marks_a_default_beaten_in_both_error_and_time():
 
 
 def test_front_check_counts_a_run_within_the_timing_noise_as_no_slower():
-    from sphdmg.bench.accuracy import TIME_TIE, Point, front_check
+    from sphdmg.tools.bench.accuracy import TIME_TIE, Point, front_check
 
     tie = 1.0 + 0.5 * TIME_TIE
     points = [Point("p", "coarse", "default", 0.10, 1.0), Point("p", "coarse", "other", 0.08, tie),
@@ -66,7 +66,7 @@ def test_front_check_counts_a_run_within_the_timing_noise_as_no_slower():
 
 
 def test_the_shipped_resolutions_are_the_example_decks_own():
-    from sphdmg.bench.accuracy import RESOLUTIONS, SHIPPED, _load, _spacing_overrides
+    from sphdmg.tools.bench.accuracy import RESOLUTIONS, SHIPPED, _load, _spacing_overrides
 
     for problem, label in SHIPPED.items():
         deck = _load(problem, [])

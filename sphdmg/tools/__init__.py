@@ -1,3 +1,3 @@
 """Commands that drive simulations from outside the step loop: `sphdmg compare`
-(variants of a deck side by side) and `sphdmg sweep` (one deck at several
-resolutions). `sphdmg bench` is its own package, `sphdmg.bench`."""
+(variants of a deck side by side), `sphdmg sweep` (one deck at several
+resolutions) and `sphdmg bench` (speed, and error against run time)."""

@@ -23,7 +23,7 @@ import numpy as np
 
 def examples_dir() -> Path | None:
     """The example decks: ./examples when run from a checkout, else the source tree's."""
-    for candidate in (Path.cwd() / "examples", Path(__file__).resolve().parents[2] / "examples"):
+    for candidate in (Path.cwd() / "examples", Path(__file__).resolve().parents[3] / "examples"):
         if (candidate / "flyer_plate_1d.json").is_file():
             return candidate
     return None
@@ -92,7 +92,7 @@ def _spacing_overrides(problem: str, value) -> list[str]:
 
 
 def _load(problem: str, overrides: list[str]):
-    from ..deck.load import apply_overrides, parse_deck, read_deck_data
+    from ...deck.load import apply_overrides, parse_deck, read_deck_data
 
     name = {"elastic_impact": "elastic_bar_impact_1d.json", "flyer_plate": "flyer_plate_1d.json",
             "oscillating_plate": "oscillating_plate_2d.json"}[problem]
@@ -106,7 +106,7 @@ def _load(problem: str, overrides: list[str]):
 
 def _error(problem: str, deck, result) -> float:
     if problem == "elastic_impact":
-        from ..analysis.elastic_impact import ElasticImpact, longitudinal_speed, relative_l1
+        from ...analysis.elastic_impact import ElasticImpact, longitudinal_speed, relative_l1
 
         g = result.gauges["mid"]
         sc = result.state.scene
@@ -117,14 +117,14 @@ def _error(problem: str, deck, result) -> float:
         t = g["time"]
         return relative_l1(t, g["stress_xx"], exact.stress_history(t, depth), exact.stress, (0.0, exact.end(depth)))
     if problem == "flyer_plate":
-        from ..analysis.reference import reference_history
+        from ...analysis.reference import reference_history
 
         t_ref, s_ref = reference_history("no_spall")
         g = result.gauges["pmma"]
         s = np.interp(t_ref, g["time"], g["stress_xx"])
         return float(np.trapezoid(np.abs(s - s_ref), t_ref) / (0.768e9 * (t_ref[-1] - t_ref[0])))
-    from ..analysis.plate import first_mode_frequency
-    from ..analysis.signals import period_from_crossings
+    from ...analysis.plate import first_mode_frequency
+    from ...analysis.signals import period_from_crossings
 
     m = deck.materials["plate"]
     v = deck.bodies["plate"].velocity
@@ -138,7 +138,7 @@ def _error(problem: str, deck, result) -> float:
 def measure(problem: str, resolution: str, option: str) -> Point:
     """One run; a run shorter than a second is repeated and its median time kept,
     since a few milliseconds of noise would reorder the front."""
-    from ..simulation import run
+    from ...simulation import run
 
     overrides = _spacing_overrides(problem, RESOLUTIONS[problem][resolution]) + OPTIONS[problem][option]
     deck = _load(problem, overrides)

@@ -1,6 +1,6 @@
 """Speed cases of `sphdmg bench`: throughput, damage-stage cost, start-up, LAMMPS.
 
-Each case runs in a fresh interpreter (``python -m sphdmg.bench CASE.json``) so
+Each case runs in a fresh interpreter (``python -m sphdmg.tools.bench CASE.json``) so
 that its thread count is its own and its peak memory is not inflated by the
 cases before it.
 
@@ -180,8 +180,8 @@ def _array_bytes(*objects) -> int:
 
 
 def _time_steps(deck_data: dict, steps: int) -> dict:
-    from ..deck.load import parse_deck
-    from ..simulation import Simulation
+    from ...deck.load import parse_deck
+    from ...simulation import Simulation
 
     deck = parse_deck(deck_data)
     sim = Simulation(deck, profile=True)
@@ -230,7 +230,7 @@ def _in_child(deck: dict | None, threads: int, steps: int, lammps_cells: int = 0
         spec = Path(tmp, "case.json")
         spec.write_text(json.dumps({"deck": deck, "threads": threads, "steps": steps, "lammps_cells": lammps_cells}))
         env = dict(os.environ, NUMBA_NUM_THREADS=str(max(threads, 1)), OMP_NUM_THREADS=str(max(threads, 1)))
-        out = subprocess.run([sys.executable, "-m", "sphdmg.bench", str(spec)], capture_output=True, text=True,
+        out = subprocess.run([sys.executable, "-m", "sphdmg.tools.bench", str(spec)], capture_output=True, text=True,
                              env=env, cwd=tmp)
     if out.returncode != 0:
         raise RuntimeError(f"benchmark case failed:\n{out.stderr[-2000:]}")
