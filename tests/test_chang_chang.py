@@ -66,6 +66,7 @@ import numpy as np
 import pytest
 
 from conftest import deck_from
+from sphdmg.analysis.spall import crossing_bonds
 from sphdmg.simulation import Simulation
 
 PLY = {"model": "orthotropic_elastic", "density": 1580, "e1": "171.42 GPa", "e2": "9.08 GPa", "e3": "9.08 GPa",
@@ -104,22 +105,6 @@ def ply_deck(axis: int, along: int, across: int, v0: float, end: float, spacing:
     })
 
 
-def crossing_counts(sim, axis, spacing):
-    """Intact bonds across each gap between particle layers normal to `axis`."""
-    s = sim.scene
-    rows = np.repeat(np.arange(s.n), np.diff(s.offsets))
-    intact = sim.damage < 1.0
-    lo = np.minimum(s.X[rows, axis], s.X[s.neighbours, axis])[intact]
-    hi = np.maximum(s.X[rows, axis], s.X[s.neighbours, axis])[intact]
-    layers = int(round(np.ptp(s.X[: s.n, axis]) / spacing)) + 1
-    first = np.rint(lo / spacing - 0.5).astype(int)  # layer of the lower end; gap k lies above layer k
-    last = np.rint(hi / spacing - 0.5).astype(int)
-    diff = np.zeros(layers + 1, int)
-    np.add.at(diff, first, 1)
-    np.add.at(diff, last, -1)
-    return np.cumsum(diff)[: layers - 1]
-
-
 LIGAMENT = 0.0  # the crack is through when a gap between layers keeps this fraction of its bonds
 
 
@@ -132,12 +117,14 @@ def pull_until_cut(axis, spacing=SPACING, scale=1, ligament=LIGAMENT):
     t_apex = 0.5 * along * spacing / c
     deck = ply_deck(axis, along, across, v0, 2.0 * t_apex, spacing)
     sim = Simulation(deck)
-    reference = crossing_counts(sim, axis, spacing)
+    # gap k, between particle layers k and k+1, lies at (k + 1) spacings
+    crossing = crossing_bonds(sim.scene, "ply", axis, np.arange(1, along) * spacing)
+    reference = np.array([len(bonds) for bonds in crossing])
     cut = None
     while sim.time < deck.time.end:
         sim.step(sim.stable_dt())
         if (sim.damage >= 1.0).any():
-            left = crossing_counts(sim, axis, spacing) / reference
+            left = np.array([np.sum(sim.damage[bonds] < 1.0) for bonds in crossing]) / reference
             if left.min() <= ligament:
                 cut = int(np.argmin(left))
                 break

@@ -11,7 +11,8 @@ from sphdmg.simulation import Simulation
 
 
 def _block(dim, cells, damage=True, spacing=1e-4, **extra):
-    size = [cells * spacing] * dim
+    """A block of `cells` particles along each axis (or a tuple, one count per axis)."""
+    size = [c * spacing for c in (cells if isinstance(cells, tuple) else (cells,) * dim)]
     body = {"material": "al", "spacing": spacing, "geometry": {"type": "box", "min": [0.0] * dim, "max": size}}
     if damage:
         body["damage"] = {"initiation": {"law": "cochran_banner", "spall_strength": "1.2 GPa"},
@@ -166,9 +167,7 @@ def test_a_plane_is_cut_once_every_bond_across_it_has_failed():
     bonds that stay, are not."""
     from sphdmg.analysis.spall import crossing_bonds, cut_planes
 
-    deck = _block(3, 3, damage=False)
-    deck.bodies["block"].geometry.max[2] = 10e-4
-    sim = Simulation(deck)
+    sim = Simulation(_block(3, (3, 3, 10), damage=False))
     planes = np.arange(1, 10) * 1e-4
     crossing = crossing_bonds(sim.scene, "block", 2, planes)
     middle = 4  # the plane at z = 5e-4

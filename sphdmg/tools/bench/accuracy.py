@@ -88,7 +88,7 @@ def _spacing_overrides(problem: str, value) -> list[str]:
     # up to a third longer than the reference.
     spacing = 0.02 / value
     clamp = max(0.01, 3 * spacing)
-    return [f"bodies.plate.spacing={spacing!r}", f"bodies.plate.geometry.min=[{-clamp!r}, -0.01]", "time.end=0.5 s"]
+    return [f"bodies.plate.spacing={spacing!r}", f"bodies.plate.geometry.min.0={-clamp!r}", "time.end=0.5 s"]
 
 
 def _load(problem: str, overrides: list[str]):
