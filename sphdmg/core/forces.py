@@ -2,9 +2,15 @@
 
 The force of bond ij on i is (1 - w_ij) V_i V_j (P_i L_i^-1 + P_j L_j^-1) grad W_ij,
 which is (1 - w_ij)(P_i A_ij - P_j A_ji) with A_ij = V_i V_j L_i^-1 grad W_ij
-(eqs. 15, 18 in the Total-Lagrangian form). Each row sums its own bonds only
-(gather), and bond ij and ji give equal and opposite forces, so linear momentum
-is conserved to round-off without any write race.
+(eqs. 15, 18 in the Total-Lagrangian form). Bond ij and ji give equal and
+opposite forces, so each pair is computed once, from its lower index, and added
+to both ends: half the arithmetic of a pass over every row, and linear momentum
+is conserved to round-off by construction.
+
+Adding to the other end writes someone else's row, so threads take rows in slabs
+at least one bond span wide (setup.neighbours.pair_slabs): a slab writes only its own rows
+and the next slab's, and the even slabs run together, then the odd ones. Each row
+receives its sums in the same order on any number of threads.
 """
 
 import numpy as np
@@ -15,11 +21,15 @@ from .kernel import norms, shape_and_slope
 
 
 @jit(parallel=True)
-def bond_forces(x, v, X, volume, density, J, sound_speed, offsets, neighbours, damage, gradient_weight,
-                hourglass_weight, h, dim, n, M, F, supported, hourglass_modulus, hourglass_coefficient,
-                viscosity_linear, viscosity_quadratic, force, hourglass_force, viscous_force, viscous_heat,
-                withheld_force):
+def bond_forces(x, v, X, volume, density, J, sound_speed, offsets, upper, neighbours, reverse, slab_width, damage,
+                gradient_weight, hourglass_weight, h, dim, n, M, F, supported, hourglass_modulus,
+                hourglass_coefficient, viscosity_linear, viscosity_quadratic, force, hourglass_force, viscous_force,
+                viscous_heat, withheld_force):
     """Internal force on every real particle, and its hourglass and viscous parts.
+
+    A pair acts with the larger damage of its two bonds, as core.damage.symmetrise
+    would leave them: a law whose quantities differ at the two ends (material axes)
+    can grow them apart between failures.
 
     `withheld_force` (when it has rows) gets the part of the stress force that bond
     damage takes away, sum_j w_ij (P_i A_ij - P_j A_ji). F and the stored energy still
@@ -34,11 +44,13 @@ def bond_forces(x, v, X, volume, density, J, sound_speed, offsets, neighbours, d
     Pi_ij = (-a c mu + b mu^2) / rho between approaching particles,
     mu = h v_ij.x_ij / (r^2 + 0.01 h^2), acting along the current bond. The power
     it dissipates, f_ij . (v_j - v_i), is shared equally as heat by i and j.
+    h is the lower end's; a body has one h, and bonds join one body only.
 
     A particle that has lost its support (or turned inside out) has no F: the hourglass
     prediction and the density then come from the other end alone, and a bond
     between two such particles has neither term, or F = 0 would pull the
-    fragments together.
+    fragments together. A ghost has no row: its pairs are computed from the real
+    end only, and their force on the ghost is dropped.
     """
     viscous = viscosity_linear > 0.0 or viscosity_quadratic > 0.0
     hourglass = hourglass_coefficient > 0.0
@@ -48,96 +60,135 @@ def bond_forces(x, v, X, volume, density, J, sound_speed, offsets, neighbours, d
     for i in prange(len(J)):
         current_density[i] = density[i] / J[i] if supported[i] and J[i] > 0.0 else 0.0
     for i in prange(n):
-        hi = h[i]
-        inv_h = 1.0 / hi
-        dw_norm = norms(hi, dim)[1]
-        Vi = volume[i]
-        rho_i = current_density[i]
-        active_i = rho_i > 0.0
-        f0 = f1 = f2 = 0.0
-        q0 = q1 = q2 = 0.0
-        p0 = p1 = p2 = 0.0
-        heat = 0.0
-        w0 = w1 = w2 = 0.0
-        for k in range(offsets[i], offsets[i + 1]):
-            intact = 1.0 - damage[k]
-            if intact <= 0.0:
-                continue
-            j = neighbours[k]
-            d0, d1, d2 = X[j, 0] - X[i, 0], X[j, 1] - X[i, 1], X[j, 2] - X[i, 2]
-            VV = Vi * volume[j]
-            s = VV * gradient_weight[k]
-            g0, g1, g2 = s * d0, s * d1, s * d2
-            t0 = (M[i, 0, 0] + M[j, 0, 0]) * g0 + (M[i, 0, 1] + M[j, 0, 1]) * g1 + (M[i, 0, 2] + M[j, 0, 2]) * g2
-            t1 = (M[i, 1, 0] + M[j, 1, 0]) * g0 + (M[i, 1, 1] + M[j, 1, 1]) * g1 + (M[i, 1, 2] + M[j, 1, 2]) * g2
-            t2 = (M[i, 2, 0] + M[j, 2, 0]) * g0 + (M[i, 2, 1] + M[j, 2, 1]) * g1 + (M[i, 2, 2] + M[j, 2, 2]) * g2
-            f0 += intact * t0
-            f1 += intact * t1
-            f2 += intact * t2
-            if withheld and damage[k] > 0.0:
-                w0 += damage[k] * t0
-                w1 += damage[k] * t1
-                w2 += damage[k] * t2
-            if not (hourglass or viscous):
-                continue
-            rho_j = current_density[j]
-            active_j = rho_j > 0.0
-            if not (active_i or active_j):
-                continue
-            wi = 0.5 if active_j else 1.0
-            wi = wi if active_i else 0.0
-            wj = 1.0 - wi
-            x0, x1, x2 = x[j, 0] - x[i, 0], x[j, 1] - x[i, 1], x[j, 2] - x[i, 2]
-            # floored so that two particles pressed onto one point give no 0/0
-            rsq = max(x0 * x0 + x1 * x1 + x2 * x2, 1e-24 * hi * hi)
-            if hourglass:
-                # what the ends' F predict for the current bond, less the bond
-                e0 = (wi * (F[i, 0, 0] * d0 + F[i, 0, 1] * d1 + F[i, 0, 2] * d2)
-                      + wj * (F[j, 0, 0] * d0 + F[j, 0, 1] * d1 + F[j, 0, 2] * d2) - x0)
-                e1 = (wi * (F[i, 1, 0] * d0 + F[i, 1, 1] * d1 + F[i, 1, 2] * d2)
-                      + wj * (F[j, 1, 0] * d0 + F[j, 1, 1] * d1 + F[j, 1, 2] * d2) - x1)
-                e2 = (wi * (F[i, 2, 0] * d0 + F[i, 2, 1] * d1 + F[i, 2, 2] * d2)
-                      + wj * (F[j, 2, 0] * d0 + F[j, 2, 1] * d1 + F[j, 2, 2] * d2) - x2)
-                # the mismatch along the bond is (e . x)/r (> 0: j sits closer than F
-                # predicts) and it pushes along x/r, so only r^2 is needed
-                stiffness = (hourglass_coefficient * 0.5 * (hourglass_modulus[i] + hourglass_modulus[j])
-                             * intact * VV * hourglass_weight[k])
-                c = -stiffness * (e0 * x0 + e1 * x1 + e2 * x2) / rsq
-                q0 += c * x0
-                q1 += c * x1
-                q2 += c * x2
-            if viscous:
-                approach = (v[j, 0] - v[i, 0]) * x0 + (v[j, 1] - v[i, 1]) * x1 + (v[j, 2] - v[i, 2]) * x2
-                # receding pairs get Pi = 0 through approach = 0, without a branch that
-                # round-off velocities make unpredictable
-                approach = min(approach, 0.0)
-                r = np.sqrt(rsq)
-                den = rsq + 0.01 * hi * hi
-                rho = wi * rho_i + wj * rho_j
-                c_ij = 0.5 * (sound_speed[i] + sound_speed[j])
-                # m_i m_j Pi grad W(x_ij), pushing i away from j, with mu = h approach / den,
-                # over one division
-                c = (intact * density[i] * Vi * density[j] * volume[j] * dw_norm * shape_and_slope(r * inv_h)[1]
-                     * hi * approach * (viscosity_quadratic * hi * approach - viscosity_linear * c_ij * den)
-                     / (den * den * rho * r))
-                p0 += c * x0
-                p1 += c * x1
-                p2 += c * x2
-                heat += 0.5 * c * approach
-        force[i, 0] = f0 + q0 + p0
-        force[i, 1] = f1 + q1 + p1
-        force[i, 2] = f2 + q2 + p2
-        hourglass_force[i, 0] = q0
-        hourglass_force[i, 1] = q1
-        hourglass_force[i, 2] = q2
-        viscous_force[i, 0] = p0
-        viscous_force[i, 1] = p1
-        viscous_force[i, 2] = p2
-        viscous_heat[i] = heat
-        if withheld:
-            withheld_force[i, 0] = w0
-            withheld_force[i, 1] = w1
-            withheld_force[i, 2] = w2
+        for a in range(3):
+            force[i, a] = hourglass_force[i, a] = viscous_force[i, a] = 0.0
+            if withheld:
+                withheld_force[i, a] = 0.0
+        viscous_heat[i] = 0.0
+    slabs = (n + slab_width - 1) // slab_width
+    for parity in range(2):
+        for t in prange((slabs - parity + 1) // 2):
+            slab = 2 * t + parity
+            for i in range(slab * slab_width, min(n, (slab + 1) * slab_width)):
+                hi = h[i]
+                inv_h = 1.0 / hi
+                dw_norm = norms(hi, dim)[1]
+                Vi = volume[i]
+                rho_i = current_density[i]
+                active_i = rho_i > 0.0
+                f0 = f1 = f2 = 0.0
+                q0 = q1 = q2 = 0.0
+                p0 = p1 = p2 = 0.0
+                heat = 0.0
+                w0 = w1 = w2 = 0.0
+                for k in range(upper[i], offsets[i + 1]):
+                    w = damage[k]
+                    r = reverse[k]
+                    if r >= 0 and damage[r] > w:
+                        w = damage[r]
+                    intact = 1.0 - w
+                    if intact <= 0.0:
+                        continue
+                    j = neighbours[k]
+                    real_j = j < n
+                    d0, d1, d2 = X[j, 0] - X[i, 0], X[j, 1] - X[i, 1], X[j, 2] - X[i, 2]
+                    VV = Vi * volume[j]
+                    s = VV * gradient_weight[k]
+                    g0, g1, g2 = s * d0, s * d1, s * d2
+                    t0 = ((M[i, 0, 0] + M[j, 0, 0]) * g0 + (M[i, 0, 1] + M[j, 0, 1]) * g1
+                          + (M[i, 0, 2] + M[j, 0, 2]) * g2)
+                    t1 = ((M[i, 1, 0] + M[j, 1, 0]) * g0 + (M[i, 1, 1] + M[j, 1, 1]) * g1
+                          + (M[i, 1, 2] + M[j, 1, 2]) * g2)
+                    t2 = ((M[i, 2, 0] + M[j, 2, 0]) * g0 + (M[i, 2, 1] + M[j, 2, 1]) * g1
+                          + (M[i, 2, 2] + M[j, 2, 2]) * g2)
+                    # the force on i, and on j when j has a row; hourglass and viscous
+                    # terms add to it below
+                    b0, b1, b2 = intact * t0, intact * t1, intact * t2
+                    f0 += b0
+                    f1 += b1
+                    f2 += b2
+                    if withheld and w > 0.0:
+                        w0 += w * t0
+                        w1 += w * t1
+                        w2 += w * t2
+                        if real_j:
+                            withheld_force[j, 0] -= w * t0
+                            withheld_force[j, 1] -= w * t1
+                            withheld_force[j, 2] -= w * t2
+                    rho_j = current_density[j]
+                    active_j = rho_j > 0.0
+                    if (hourglass or viscous) and (active_i or active_j):
+                        wi = 0.5 if active_j else 1.0
+                        wi = wi if active_i else 0.0
+                        wj = 1.0 - wi
+                        x0, x1, x2 = x[j, 0] - x[i, 0], x[j, 1] - x[i, 1], x[j, 2] - x[i, 2]
+                        # floored so that two particles pressed onto one point give no 0/0
+                        rsq = max(x0 * x0 + x1 * x1 + x2 * x2, 1e-24 * hi * hi)
+                        if hourglass:
+                            # what the ends' F predict for the current bond, less the bond
+                            e0 = (wi * (F[i, 0, 0] * d0 + F[i, 0, 1] * d1 + F[i, 0, 2] * d2)
+                                  + wj * (F[j, 0, 0] * d0 + F[j, 0, 1] * d1 + F[j, 0, 2] * d2) - x0)
+                            e1 = (wi * (F[i, 1, 0] * d0 + F[i, 1, 1] * d1 + F[i, 1, 2] * d2)
+                                  + wj * (F[j, 1, 0] * d0 + F[j, 1, 1] * d1 + F[j, 1, 2] * d2) - x1)
+                            e2 = (wi * (F[i, 2, 0] * d0 + F[i, 2, 1] * d1 + F[i, 2, 2] * d2)
+                                  + wj * (F[j, 2, 0] * d0 + F[j, 2, 1] * d1 + F[j, 2, 2] * d2) - x2)
+                            # the mismatch along the bond is (e . x)/r (> 0: j sits closer than F
+                            # predicts) and it pushes along x/r, so only r^2 is needed
+                            stiffness = (hourglass_coefficient * 0.5 * (hourglass_modulus[i] + hourglass_modulus[j])
+                                         * intact * VV * hourglass_weight[k])
+                            c = -stiffness * (e0 * x0 + e1 * x1 + e2 * x2) / rsq
+                            q0 += c * x0
+                            q1 += c * x1
+                            q2 += c * x2
+                            b0, b1, b2 = b0 + c * x0, b1 + c * x1, b2 + c * x2
+                            if real_j:
+                                hourglass_force[j, 0] -= c * x0
+                                hourglass_force[j, 1] -= c * x1
+                                hourglass_force[j, 2] -= c * x2
+                        if viscous:
+                            approach = ((v[j, 0] - v[i, 0]) * x0 + (v[j, 1] - v[i, 1]) * x1
+                                        + (v[j, 2] - v[i, 2]) * x2)
+                            # receding pairs get Pi = 0 through approach = 0, without a branch that
+                            # round-off velocities make unpredictable
+                            approach = min(approach, 0.0)
+                            length = np.sqrt(rsq)
+                            den = rsq + 0.01 * hi * hi
+                            rho = wi * rho_i + wj * rho_j
+                            c_ij = 0.5 * (sound_speed[i] + sound_speed[j])
+                            # m_i m_j Pi grad W(x_ij), pushing i away from j, with mu = h approach / den,
+                            # over one division
+                            c = (intact * density[i] * Vi * density[j] * volume[j] * dw_norm
+                                 * shape_and_slope(length * inv_h)[1] * hi * approach
+                                 * (viscosity_quadratic * hi * approach - viscosity_linear * c_ij * den)
+                                 / (den * den * rho * length))
+                            p0 += c * x0
+                            p1 += c * x1
+                            p2 += c * x2
+                            heat += 0.5 * c * approach
+                            b0, b1, b2 = b0 + c * x0, b1 + c * x1, b2 + c * x2
+                            if real_j:
+                                viscous_force[j, 0] -= c * x0
+                                viscous_force[j, 1] -= c * x1
+                                viscous_force[j, 2] -= c * x2
+                                viscous_heat[j] += 0.5 * c * approach
+                    if real_j:
+                        force[j, 0] -= b0
+                        force[j, 1] -= b1
+                        force[j, 2] -= b2
+                force[i, 0] += f0 + q0 + p0
+                force[i, 1] += f1 + q1 + p1
+                force[i, 2] += f2 + q2 + p2
+                hourglass_force[i, 0] += q0
+                hourglass_force[i, 1] += q1
+                hourglass_force[i, 2] += q2
+                viscous_force[i, 0] += p0
+                viscous_force[i, 1] += p1
+                viscous_force[i, 2] += p2
+                viscous_heat[i] += heat
+                if withheld:
+                    withheld_force[i, 0] += w0
+                    withheld_force[i, 1] += w1
+                    withheld_force[i, 2] += w2
 
 
 @jit

@@ -90,8 +90,14 @@ def lattice(geometry, spacing: float, dim: int) -> tuple[np.ndarray, np.ndarray]
             cell = (hi[along] - lo[along]) / n
             axes[along] = lo[along] + (np.arange(n) + 0.5) * cell
             volume = spacing ** (dim - 1) * cell
-    grid = np.meshgrid(*axes, indexing="ij")
-    pts = np.stack([g.ravel() for g in grid], axis=1)
+    # the axis with the most points varies slowest: bonds then join particles a few
+    # layers apart in index, which is what the force pass's slabs need to be many
+    # (setup.neighbours.pair_slabs); in layer order along a long bar they would be one
+    slowest_first = sorted(range(dim), key=lambda k: -len(axes[k]))
+    grid = np.meshgrid(*[axes[k] for k in slowest_first], indexing="ij")
+    pts = np.empty((grid[0].size, dim))
+    for g, k in zip(grid, slowest_first):
+        pts[:, k] = g.ravel()
     if not isinstance(geometry, (m.Box, m.Laminate)):
         pts = pts[contains(geometry, pts, dim)]
     out = np.zeros((len(pts), 3))

@@ -104,3 +104,34 @@ def reverse_bonds(offsets: np.ndarray, neighbours: np.ndarray, n: int) -> np.nda
     (_reverse_rows.serial if len(neighbours) < SERIAL_BELOW_BONDS else _reverse_rows.threaded)(offsets, neighbours, n,
                                                                                                  reverse)
     return reverse
+
+
+
+@jit
+def _pair_slabs(offsets, neighbours, n, upper):
+    span = 0
+    for i in range(n):
+        lo, hi = offsets[i], offsets[i + 1]
+        while lo < hi:  # rows are sorted: bisect row i for the first j > i
+            mid = (lo + hi) // 2
+            if neighbours[mid] <= i:
+                lo = mid + 1
+            else:
+                hi = mid
+        upper[i] = lo
+        for k in range(lo, offsets[i + 1]):
+            j = neighbours[k]
+            if j < n and j - i > span:
+                span = j - i
+    return span + 1
+
+
+def pair_slabs(offsets: np.ndarray, neighbours: np.ndarray, n: int) -> tuple[np.ndarray, int]:
+    """(upper, width): for each real particle i the first bond of its row to a j > i,
+    from which on it computes its pairs for both ends (core.forces), and 1 + the
+    largest j - i of a bond between real particles, so that rows `width` apart share
+    no pair. On a lattice in layer order the width is a few layers; particles in
+    random order would give one slab, which is correct and serial."""
+    upper = np.empty(n, np.int64)
+    width = _pair_slabs(offsets, neighbours, n, upper)
+    return upper, int(width)

@@ -19,7 +19,7 @@ from ..core.kinematics import MODEL_ELASTIC, MODEL_PLASTIC_HYDRO
 from ..materials import plastic_hydro
 from ..materials.elastic import isotropic_stiffness, orthotropic_stiffness
 from . import geometry as geo
-from .neighbours import reference_bonds, reverse_bonds
+from .neighbours import reference_bonds, pair_slabs, reverse_bonds
 
 SPRING_SAFETY = 0.5  # fraction of 2 / omega of a penalty spring taken as its time-step bound
 
@@ -53,6 +53,8 @@ class Scene:
     offsets: np.ndarray  # (n + 1,) CSR over real particles
     neighbours: np.ndarray  # (n_bonds,) int32, may point at ghosts
     reverse: np.ndarray  # (n_bonds,) index of bond ji for bond ij, -1 when j is a ghost
+    upper: np.ndarray  # (n,) first bond of row i to a j > i (core.forces computes each pair once)
+    slab_width: int  # rows this far apart share no pair (neighbours.pair_slabs)
     gradient_weight: np.ndarray  # (n_bonds,) float32, grad_i W_ij = gradient_weight X_ij (core.kernel)
     hourglass_weight: np.ndarray  # (n_bonds,) float32 W_ij / |X_ij|^2; empty without hourglass control
     ghost_source: np.ndarray  # (n_ghost,) real particle each ghost mirrors
@@ -175,6 +177,7 @@ def build_scene(deck: m.Deck) -> Scene:
 
     offsets, neighbours = reference_bonds(X, h, body_id, n)
     reverse = reverse_bonds(offsets, neighbours, n)
+    upper, slab_width = pair_slabs(offsets, neighbours, n)
     gradient_weight = np.empty(len(neighbours), np.float32)
     hourglass_weight = np.empty(len(neighbours) if deck.hourglass.coefficient > 0 else 0, np.float32)
     reference_bond_weights(X, offsets, neighbours, h, dim, n, gradient_weight, hourglass_weight)
@@ -194,6 +197,7 @@ def build_scene(deck: m.Deck) -> Scene:
     return Scene(dim=dim, n=n, body_names=names, X=np.ascontiguousarray(X), volume=volume, h=h, body=body_id,
                  mass=mass, velocity=velocity, material=material, stiffness=stiffness, model=model, params=params, axes=np.ascontiguousarray(axes),
                  wave_speed=wave, density=density[material], hourglass_modulus=hg_modulus, offsets=offsets, neighbours=neighbours, reverse=reverse,
+                 upper=upper, slab_width=slab_width,
                  gradient_weight=gradient_weight, hourglass_weight=hourglass_weight,
                  ghost_source=ghost_source, ghost_R=ghost_R, ghost_t=ghost_t,
                  constraint_index=ci, constraint_mask=cm, constraint_value=cv, gauges=gauges, **contact)
