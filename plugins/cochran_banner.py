@@ -48,7 +48,7 @@ def accumulated_opening(q, params, state, damage):
 @hookimpl
 def register_initiation_criteria(register):
     register(InitiationCriterion(
-        name="cochran_banner", config=CochranBannerInitiation, needs=frozenset({"traction"}),
+        name="cochran_banner", config=CochranBannerInitiation, needs=frozenset({"traction"}), monotone=True,
         compile=lambda c: (traction_over_strength, np.array([c.spall_strength]))))
 
 

@@ -34,4 +34,4 @@ def _compile(c: MaxStress):
 @hookimpl
 def register_initiation_criteria(register):
     register(InitiationCriterion(name="max_stress", config=MaxStress, compile=_compile,
-                                 needs=frozenset({"traction", "max_principal"})))
+                                 needs=frozenset({"traction", "max_principal"}), monotone=True))

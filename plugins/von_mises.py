@@ -21,5 +21,5 @@ def von_mises_index(q, params):
 
 @hookimpl
 def register_initiation_criteria(register):
-    register(InitiationCriterion(name="von_mises", config=VonMises, needs=frozenset({"von_mises"}),
+    register(InitiationCriterion(name="von_mises", config=VonMises, needs=frozenset({"von_mises"}), monotone=True,
                                  compile=lambda c: (von_mises_index, np.array([c.limit]))))

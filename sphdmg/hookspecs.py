@@ -101,6 +101,12 @@ class Law:
         growth laws only: floats of per-bond state the law keeps
     needs_axes
         the law reads material axes, so the body must have them (orthotropic)
+    monotone
+        initiation criteria only: the failure index never decreases when a quantity
+        it reads increases. If it reads only ``traction``, ``max_principal`` and
+        ``von_mises``, the core then skips the rows of particles whose bonds cannot
+        reach 1 at the largest value each quantity can take there (core.damage); a
+        body far from failing pays almost nothing for its criterion.
     """
 
     name: str
@@ -109,6 +115,7 @@ class Law:
     needs: frozenset[str] = frozenset()
     state_size: int = 0
     needs_axes: bool = False
+    monotone: bool = False
     kind: ClassVar[str] = ""
 
 

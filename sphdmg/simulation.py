@@ -18,7 +18,8 @@ import numpy as np
 from ._jit import SERIAL_BELOW_BONDS, use_serial_builds
 from .core.boundaries import impose_velocity, mirror_kinematics, mirror_tensor
 from .core.contact import contact_forces
-from .core.damage import bond_areas, detach, lattice_area_scale, particle_measures, rows_with, symmetrise
+from .core.damage import (bond_areas, detach, lattice_area_scale, particle_measures, rows_with, symmetrise,
+                          tension_bounds)
 from .core.forces import bond_forces, hourglass_stiffness
 from .core.kinematics import MODEL_PLASTIC_HYDRO, correction, deformation_and_stress
 from .deck.models import Deck
@@ -115,11 +116,13 @@ class Simulation:
             size = max(1, max(law.state_size for law in self.damage_laws))
             self.bond_state = np.zeros((s.n_bonds, size))
             self.damaging = np.zeros(s.n_bonds, np.bool_)
+            self.row_damaging = np.zeros(n, np.bool_)  # rows with a damaging bond, which no screen skips
             self.failed = np.zeros(s.n_bonds, np.bool_)
             measures = any(law.needs("von_mises") or law.needs("max_principal") for law in self.damage_laws)
             self.von_mises = np.zeros(nt if measures else 0)
             self.max_principal = np.zeros(nt if measures else 0)
             self._J_before = np.ones(nt)
+            self.tension = np.zeros(nt if any(law.screened for law in self.damage_laws) else 0)
         self.withheld_force = np.zeros((n if self.damage_laws else 0, 3))
         # bond areas are kept only for laws that read them, and follow L^-1; float32 is
         # ample for an area and halves the array (memory per particle, DESIGN §7)
@@ -215,12 +218,17 @@ class Simulation:
         if len(self.von_mises):  # sized at setup for laws that read the particle measures
             particle_measures(self.sigma, s.n_total, self.von_mises, self.max_principal)
         dJ = self.J - self._J_before
+        tension_max = von_mises_max = 0.0
+        if len(self.tension):
+            tension_bounds(self.sigma, s.n_total, self.tension)
+            tension_max = float(self.tension.max())
+            von_mises_max = float(self.von_mises.max(initial=0.0))
         failures = 0
         for law in self.damage_laws:
             failures += law.driver.damage_bonds(
                 law.first, law.last, law.criterion_params, law.needs_initiation, law.growth_params, law.needs_growth,
-                self.x, s.X, s.volume, s.offsets, s.neighbours, self.sigma, s.axes, self.von_mises, self.max_principal,
-                dJ, self.bond_area, dt, self.damage, self.damaging, self.bond_state, self.failed)
+                law.screened, self.tension, tension_max, von_mises_max, self.x, s.X, s.volume, s.offsets, s.neighbours, self.sigma, s.axes, self.von_mises, self.max_principal,
+                dJ, self.bond_area, dt, self.damage, self.damaging, self.row_damaging, self.bond_state, self.failed)
         if not failures:
             return
         if self.first_failure is None:
@@ -364,6 +372,7 @@ class Simulation:
         self.deviator[:] = arrays["deviator"]
         if self.damage_laws:
             self.damaging[:] = arrays["damaging"]
+            rows_with(self.scene.n, self.scene.offsets, self.damaging, self.row_damaging)
             self.bond_state[:] = arrays["bond_state"]
         self.material_state[:] = arrays["material_state"]
         self.time, self.step_count = float(attrs["time"]), int(attrs["step"])

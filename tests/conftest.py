@@ -56,3 +56,27 @@ def warm_kernels():
     d = example("elastic_bar_impact_1d.json")
     sim = Simulation(deck_from(d, **{"bodies.flyer.spacing": 1e-3, "bodies.target.spacing": 1e-3}))
     sim.step(sim.stable_dt())
+
+
+AL = {"model": "elastic_plastic_hydro", "density": 2703, "shear_modulus": "27.6 GPa", "yield_stress": "0.29 GPa",
+      "hardening_modulus": 0,
+      "eos": {"type": "mie_gruneisen", "c0": 5240, "s1": 1.4, "s2": 0, "s3": 0, "gamma0": 1.97, "b": 0.48}}
+
+
+def cracking_block():
+    """A block torn apart along z onto a slab, so that contact, initiation, growth,
+    failure, the visibility rule and the bond-set update all run."""
+    side = 6e-4
+    damage = {"initiation": {"law": "cochran_banner", "spall_strength": "20 MPa"},
+              "growth": {"law": "cochran_banner", "critical_damage": "0.01 mm"},
+              "visibility": {"rule": "neighbour_shadow", "mode": 3, "cone": 30}}
+    return deck_from({
+        "title": "threads", "dimension": 3, "kernel": {"h_factor": 1.3}, "time": {"end": 1.0},
+        "viscosity": {"linear": 0.5, "quadratic": 1.0}, "materials": {"al": AL},
+        "bodies": {
+            "block": {"material": "al", "spacing": 1e-4, "damage": damage,
+                      "velocity": {"type": "linear", "axis": 2, "from": "-200 m/s", "to": "200 m/s"},
+                      "geometry": {"type": "box", "min": [0, 0, 0], "max": [side, side, side]}},
+            "slab": {"material": "al", "spacing": 1e-4, "velocity": [0, 0, "-300 m/s"],
+                     "geometry": {"type": "box", "min": [0, 0, side + 0.5e-4], "max": [side, side, side + 2.5e-4]}}},
+        "contact": [{"bodies": ["block", "slab"]}], "output": {"file": "threads.h5"}})

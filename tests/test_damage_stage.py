@@ -1,12 +1,13 @@
 """The damage stage's own bookkeeping: bond areas that mean the same in every
-dimension, lost support that leaves no spurious force, and a scene without
-damage that never enters the stage."""
+dimension, lost support that leaves no spurious force, a scene without
+damage that never enters the stage, and rows skipped only where no bond can
+initiate."""
 
 import numpy as np
 import pytest
 
-from conftest import deck_from
-from sphdmg.core.damage import lattice_area_scale
+from conftest import cracking_block, deck_from, example
+from sphdmg.core.damage import lattice_area_scale, tension_bounds
 from sphdmg.simulation import Simulation
 
 
@@ -176,3 +177,46 @@ def test_a_plane_is_cut_once_every_bond_across_it_has_failed():
     assert len(cut_planes(sim.damage, crossing)) == 0
     sim.damage[crossing[middle]] = 1.0
     assert cut_planes(sim.damage, crossing).tolist() == [middle]
+
+
+def test_tension_bounds_are_never_below_the_largest_principal_stress():
+    rng = np.random.default_rng(11)
+    sigma = rng.normal(0.0, 1e8, (2000, 3, 3))
+    sigma[:1000] = 0.5 * (sigma[:1000] + sigma[:1000].transpose(0, 2, 1))
+    sigma[1000:1010] = np.diag([-3e8, 1e8, 2e8])  # diagonal: the bound is the largest eigenvalue itself
+    bound = np.empty(len(sigma))
+    tension_bounds(sigma, len(sigma), bound)
+    largest = np.linalg.eigvalsh(0.5 * (sigma + sigma.transpose(0, 2, 1)))[:, -1]
+    assert np.all(bound >= largest - 1e-12 * np.abs(sigma).max())  # eigvalsh round-off
+    assert np.allclose(bound[1000:1010], 2e8, rtol=1e-15)
+
+
+def _with_and_without_screen(deck, end):
+    runs = []
+    for screened in (True, False):
+        sim = Simulation(deck)
+        assert all(law.screened for law in sim.damage_laws)
+        for law in sim.damage_laws:
+            law.screened = screened
+        while sim.time < end:
+            sim.step(sim.stable_dt())
+        runs.append(sim)
+    return runs
+
+
+@pytest.mark.parametrize("scene", ["flyer plate 1D", "cracking block 3D"])
+def test_skipping_rows_that_cannot_initiate_changes_nothing(scene):
+    """The 1D flyer plate spalls late, after most rows have been skipped in
+    compression; the block cracks at once, beside a slab that presses it."""
+    if scene == "flyer plate 1D":
+        deck = deck_from(example("flyer_plate_1d.json"), **{"bodies.flyer.spacing": "100 um",
+                                                              "bodies.target.spacing": "100 um",
+                                                              "bodies.window.spacing": "100 um"})
+        end = 4e-6  # spall at 3.1 us
+    else:
+        deck, end = cracking_block(), 2e-7
+    screened, full = _with_and_without_screen(deck, end)
+    assert (full.damage >= 1.0).sum() > 0, "the run must break bonds"
+    assert np.array_equal(screened.damage, full.damage)
+    assert np.array_equal(screened.damaging, full.damaging)
+    assert np.array_equal(screened.x, full.x)

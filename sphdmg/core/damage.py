@@ -26,6 +26,24 @@ NEEDS = ("traction", "von_mises", "max_principal", "material_stress", "material_
  NEED_VOLUME_INCREMENT, NEED_AREA, NEED_STRETCH) = (1 << b for b in range(len(NEEDS)))
 
 
+# Quantities with a bound at each particle i over all its bonds, from particle values:
+# T_ij and the mean largest principal stress are at most 1/2 (t_i + max_j t_j), with t
+# a bound of the largest principal stress (tension_bounds); the mean von Mises stress
+# at most 1/2 (vm_i + max_j vm_j). A monotone criterion below 1 there cannot initiate
+# any bond of i, and the driver skips the row unless a bond of it is damaging already.
+SCREENABLE = frozenset({"traction", "max_principal", "von_mises"})
+
+
+@jit(parallel=True)
+def tension_bounds(sigma, n_total, out):
+    """Gershgorin's bound of the largest principal stress of every particle (ghosts
+    too), of sigma's symmetric part: 20 flops, where its eigenvalues cost ten times that."""
+    for i in prange(n_total):
+        s = sigma[i]
+        s01, s02, s12 = 0.5 * abs(s[0, 1] + s[1, 0]), 0.5 * abs(s[0, 2] + s[2, 0]), 0.5 * abs(s[1, 2] + s[2, 1])
+        out[i] = max(s[0, 0] + s01 + s02, s[1, 1] + s01 + s12, s[2, 2] + s02 + s12)
+
+
 def lattice_area_scale(dim: int, h_factor: float) -> float:
     """R_d: how many times more bonds share a unit of cross-section in `dim`
     dimensions than in 1D, for the same kernel and h / spacing.

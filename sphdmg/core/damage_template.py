@@ -27,18 +27,27 @@ criterion = growth = rule = None  # LAWS
 
 
 @jit(parallel=True)
-def damage_bonds(first, last, p_init, needs_initiation, p_grow, needs_growth,
-                 x, X, volume, offsets, neighbours, sigma, axes, von_mises, max_principal, dJ, area, dt,
-                 damage, damaging, state, failed):
+def damage_bonds(first, last, p_init, needs_initiation, p_grow, needs_growth, screened, tension, tension_max,
+                 von_mises_max, x, X, volume, offsets, neighbours, sigma, axes, von_mises, max_principal, dJ, area, dt,
+                 damage, damaging, row_damaging, state, failed):
     """Initiation and growth for the bonds of particles first..last-1; marks in
     `failed` the bonds that reach damage 1 in this step and returns how many.
     A bond not yet damaging pays only for what the criterion reads; a damaging
-    one only for what the growth law reads (the needs are core.damage.NEED_ bits)."""
+    one only for what the growth law reads (the needs are core.damage.NEED_ bits).
+    `screened`: a row without damaging bonds (`row_damaging`) is skipped when the
+    criterion stays below 1 at the bounds of core.damage.SCREENABLE, from `tension`
+    (core.damage.tension_bounds) and the particles' von Mises stress."""
     growth_only = needs_growth & ~needs_initiation
     count = 0
     for i in prange(first, last):
         q = np.zeros(Q_SIZE)
         q[Q.DT] = dt
+        if screened and not row_damaging[i]:
+            q[Q.TRACTION] = q[Q.MAX_PRINCIPAL] = 0.5 * (tension[i] + tension_max)
+            if needs_initiation & NEED_VON_MISES:
+                q[Q.VON_MISES] = 0.5 * (von_mises[i] + von_mises_max)
+            if criterion(q, p_init) < 1.0:
+                continue
         for k in range(offsets[i], offsets[i + 1]):
             if damage[k] >= 1.0:
                 continue
@@ -67,6 +76,7 @@ def damage_bonds(first, last, p_init, needs_initiation, p_grow, needs_growth,
                 if damaging[k] or criterion(q, p_init) < 1.0:
                     break
                 damaging[k] = True
+                row_damaging[i] = True
                 needs = growth_only
             if not damaging[k]:
                 continue

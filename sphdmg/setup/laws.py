@@ -12,7 +12,7 @@ from typing import Callable
 
 import numpy as np
 
-from ..core.damage import needs_mask
+from ..core.damage import SCREENABLE, needs_mask
 from ..core.drivers import drivers
 from ..registry import get_registry
 
@@ -31,6 +31,7 @@ class BodyDamage:
     needs_growth: int
     state_size: int
     driver: ModuleType  # damage_bonds and visibility_bonds compiled with these kernels (core.drivers)
+    screened: bool = False  # rows that cannot initiate are skipped (a monotone criterion of SCREENABLE quantities)
 
     def needs(self, quantity: str) -> bool:
         return bool((self.needs_initiation | self.needs_growth) & needs_mask([quantity]))
@@ -56,5 +57,6 @@ def compile_damage(deck, scene) -> list[BodyDamage]:
         out.append(BodyDamage(int(rows[0]), int(rows[-1]) + 1, criterion, np.asarray(p_init, float), grow,
                               np.asarray(p_grow, float), rule, np.asarray(p_rule, float),
                               needs_mask(initiation.needs), needs_mask(growth.needs), growth.state_size,
-                              drivers(criterion, grow, rule)))
+                              drivers(criterion, grow, rule),
+                              screened=initiation.monotone and initiation.needs <= SCREENABLE))
     return out
