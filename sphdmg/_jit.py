@@ -1,10 +1,10 @@
 """The one jit decorator of the project.
 
 Every kernel goes through here so that caching, the floating-point model and the
-builds a scene runs (ThreadedKernel) are decided in one place. ``fastmath`` stays
-off: it lets LLVM assume no NaN, and the step must be able to see a NaN to stop a
-run that blew up. A disk cache compiled from other sources is emptied before
-numba can load it (clear_if_stale).
+builds a scene runs (ThreadedKernel) are decided in one place. Of ``fastmath``
+only ``contract`` is on (CONTRACT_ONLY): the rest lets LLVM assume no NaN, and the
+step must be able to see a NaN to stop a run that blew up. A disk cache compiled
+from other sources is emptied before numba can load it (clear_if_stale).
 """
 
 import os
@@ -29,6 +29,11 @@ import numba  # noqa: E402
 SERIAL_BELOW_BONDS = 20_000
 
 _serial_builds = False
+
+# a * b + c as one fused multiply-add, rounded once: the bond loops are chains of
+# them, and fused they run 1.4 x faster (the deformation gradient's bond loop: 8.1
+# against 5.9 ns a bond). It changes results at round-off only, and sees NaN as before.
+CONTRACT_ONLY = {"contract"}
 
 
 def use_serial_builds(on: bool):
@@ -127,7 +132,7 @@ def jit(fn=None, *, parallel: bool = False, cache: bool = True, inline: bool = F
     ``parallel=True`` gives a ThreadedKernel, callable from Python only."""
 
     def wrap(f):
-        options = dict(cache=cache, fastmath=False, error_model="numpy", inline="always" if inline else "never")
+        options = dict(cache=cache, fastmath=CONTRACT_ONLY, error_model="numpy", inline="always" if inline else "never")
         kernel = ThreadedKernel(f, **options) if parallel else numba.njit(**options)(f)
         _guard_cache(kernel.serial if parallel else kernel)
         return kernel

@@ -190,8 +190,8 @@ class Simulation:
             self.damage_stage(dt)
             clock("damage")
         bond_forces(self.x, self.v, s.X, s.volume, s.density, self.J, self.sound_speed, s.offsets, s.upper,
-                    s.neighbours, s.reverse, s.slab_width, self.damage, s.gradient_weight, s.hourglass_weight, s.h, s.dim, s.n, self.M, self.F, self.supported,
-                    s.hourglass_modulus, self.deck.hourglass.coefficient, *self._viscosity, self.force,
+                    s.neighbours, s.reverse, s.slab_width, self.damage, s.gradient_weight, s.hourglass_weight, s.h,
+                    s.dim, s.n, self.M, self.F, self.supported, s.hourglass_modulus, self.deck.hourglass.coefficient, *self._viscosity, self.force,
                     self.hourglass_force, self.viscous_force, self.viscous_heat, self.withheld_force)
         clock("bond forces")
         if self._has_contact:
@@ -217,7 +217,7 @@ class Simulation:
             mirror_tensor(self.sigma, s.n, s.ghost_source, s.ghost_R)
         if len(self.von_mises):  # sized at setup for laws that read the particle measures
             particle_measures(self.sigma, s.n_total, self.von_mises, self.max_principal)
-        dJ = self.J - self._J_before
+        volume_change = s.volume * (self.J - self._J_before)
         tension_max = von_mises_max = 0.0
         if len(self.tension):
             tension_bounds(self.sigma, s.n_total, self.tension)
@@ -227,8 +227,9 @@ class Simulation:
         for law in self.damage_laws:
             failures += law.driver.damage_bonds(
                 law.first, law.last, law.criterion_params, law.needs_initiation, law.growth_params, law.needs_growth,
-                law.screened, self.tension, tension_max, von_mises_max, self.x, s.X, s.volume, s.offsets, s.neighbours, self.sigma, s.axes, self.von_mises, self.max_principal,
-                dJ, self.bond_area, dt, self.damage, self.damaging, self.row_damaging, self.bond_state, self.failed)
+                law.screened, self.tension, tension_max, von_mises_max, self.x, s.X, s.offsets, s.neighbours,
+                self.sigma, s.axes, self.von_mises, self.max_principal, volume_change, self.bond_area, dt, self.damage,
+                self.damaging, self.row_damaging, self.bond_state, self.failed)
         if not failures:
             return
         if self.first_failure is None:

@@ -28,7 +28,7 @@ criterion = growth = rule = None  # LAWS
 
 @jit(parallel=True)
 def damage_bonds(first, last, p_init, needs_initiation, p_grow, needs_growth, screened, tension, tension_max,
-                 von_mises_max, x, X, volume, offsets, neighbours, sigma, axes, von_mises, max_principal, dJ, area, dt,
+                 von_mises_max, x, X, offsets, neighbours, sigma, axes, von_mises, max_principal, volume_change, area, dt,
                  damage, damaging, row_damaging, state, failed):
     """Initiation and growth for the bonds of particles first..last-1; marks in
     `failed` the bonds that reach damage 1 in this step and returns how many.
@@ -36,7 +36,10 @@ def damage_bonds(first, last, p_init, needs_initiation, p_grow, needs_growth, sc
     one only for what the growth law reads (the needs are core.damage.NEED_ bits).
     `screened`: a row without damaging bonds (`row_damaging`) is skipped when the
     criterion stays below 1 at the bounds of core.damage.SCREENABLE, from `tension`
-    (core.damage.tension_bounds) and the particles' von Mises stress."""
+    (core.damage.tension_bounds) and the particles' von Mises stress.
+    `volume_change` is V0_i dJ_i of this step, per particle, so that the two copies
+    of a bond sum the same two numbers (a fused V0_i * dJ_i + V0_j * dJ_j would
+    round the two copies differently)."""
     growth_only = needs_growth & ~needs_initiation
     count = 0
     for i in prange(first, last):
@@ -70,7 +73,7 @@ def damage_bonds(first, last, p_init, needs_initiation, p_grow, needs_growth, sc
                 if needs & NEED_MATERIAL_DIRECTION:
                     q[Q.DIRECTION], q[Q.DIRECTION + 1], q[Q.DIRECTION + 2] = material_direction(X, axes, i, j)
                 if needs & NEED_VOLUME_INCREMENT:
-                    q[Q.VOLUME_INCREMENT] = 0.5 * (volume[i] * dJ[i] + volume[j] * dJ[j])
+                    q[Q.VOLUME_INCREMENT] = 0.5 * (volume_change[i] + volume_change[j])
                 if needs & NEED_AREA:
                     q[Q.AREA] = area[k]
                 if damaging[k] or criterion(q, p_init) < 1.0:

@@ -73,9 +73,11 @@ def reference_bonds(X: np.ndarray, h: np.ndarray, body: np.ndarray, n: int) -> t
     # the scene's builds are chosen from its bond count, which this finds: a small
     # scene should not compile the threaded search just to learn that it is small
     scan = _scan.serial if n < SERIAL_SEARCH_BELOW else _scan.threaded
-    scan(X, radius, body, n, lo, cell, dims, start, order, False, offsets, np.empty(0, np.int32), counts)
+    scan(X, radius, body, n, lo, cell, dims, start, order, False, offsets, np.empty(0, np.uint32), counts)
     np.cumsum(counts, out=offsets[1:])
-    neighbours = np.empty(offsets[-1], np.int32)
+    # unsigned: an index numba cannot know to be >= 0 costs every array read a
+    # wraparound test, 14 % of the deformation gradient's bond loop
+    neighbours = np.empty(offsets[-1], np.uint32)
     scan(X, radius, body, n, lo, cell, dims, start, order, True, offsets, neighbours, counts)
     return offsets, neighbours
 

@@ -51,7 +51,7 @@ class Scene:
     density: np.ndarray  # (n_total,) reference density
     hourglass_modulus: np.ndarray  # (n_total,)
     offsets: np.ndarray  # (n + 1,) CSR over real particles
-    neighbours: np.ndarray  # (n_bonds,) int32, may point at ghosts
+    neighbours: np.ndarray  # (n_bonds,) uint32, may point at ghosts
     reverse: np.ndarray  # (n_bonds,) index of bond ji for bond ij, -1 when j is a ghost
     upper: np.ndarray  # (n,) first bond of row i to a j > i (core.forces computes each pair once)
     slab_width: int  # rows this far apart share no pair (neighbours.pair_slabs)
