@@ -17,7 +17,7 @@ import numpy as np
 
 from ._jit import SERIAL_BELOW_BONDS, use_serial_builds
 from .core.boundaries import impose_velocity, mirror_kinematics, mirror_tensor
-from .core.contact import contact_forces
+from .core.contact import SKIN, contact_forces, contact_pairs, largest_move
 from .core.damage import (bond_areas, detach, lattice_area_scale, particle_measures, rows_with, symmetrise,
                           tension_bounds)
 from .core.forces import bond_forces, hourglass_stiffness
@@ -108,7 +108,9 @@ class Simulation:
         self.energy = Energy()
         self._hourglass_power = 0.0
         self._has_contact = len(s.contact_candidates) > 0
-        self._contact_cell = float(np.max(s.contact_distance)) if self._has_contact else 0.0
+        self._contact_skin = SKIN * float(np.max(s.contact_distance)) if self._has_contact else 0.0
+        self._contact_pairs: tuple[np.ndarray, np.ndarray] | None = None  # searched again when None
+        self._contact_anchor = np.zeros((len(s.contact_candidates), 3))  # where the candidates were then
         self._hourglass_limit = self._hourglass_dt()
         self.touching = np.zeros(nt, np.int64)  # contacts each particle pressed in the last force pass
         self.damage_laws = compile_damage(deck, s)
@@ -195,9 +197,15 @@ class Simulation:
                     self.hourglass_force, self.viscous_force, self.viscous_heat, self.withheld_force)
         clock("bond forces")
         if self._has_contact:
-            contact_forces(self.x, s.body, s.contact_candidates, s.n, s.dim, s.contact_allowed, s.contact_distance,
-                           s.contact_stiffness, self._contact_cell, s.offsets, s.neighbours, self.damage, self.force,
-                           self.contact_energy, self.touching)
+            candidates = s.contact_candidates
+            if (self._contact_pairs is None
+                    or largest_move(self.x, self._contact_anchor, candidates) > 0.5 * self._contact_skin):
+                self._contact_pairs = contact_pairs(self.x, s.body, candidates, s.n, s.dim, s.contact_allowed,
+                                                    s.contact_distance, self._contact_skin, s.offsets, s.neighbours,
+                                                    self.damage)
+                self._contact_anchor[:] = self.x[candidates]
+            contact_forces(self.x, s.body, candidates, s.n, s.contact_distance, s.contact_stiffness,
+                           *self._contact_pairs, self.force, self.contact_energy, self.touching)
             clock("contact")
 
     def _clock(self, stage: str):
@@ -253,6 +261,7 @@ class Simulation:
         (docs/decisions.md)."""
         s = self.scene
         changed = np.zeros(s.n, np.bool_)
+        self._contact_pairs = None  # the particles of a failed bond may touch now
         while True:
             rows_with(s.n, s.offsets, self.failed, changed)
             self.failed[:] = False
@@ -376,6 +385,7 @@ class Simulation:
             rows_with(self.scene.n, self.scene.offsets, self.damaging, self.row_damaging)
             self.bond_state[:] = arrays["bond_state"]
         self.material_state[:] = arrays["material_state"]
+        self._contact_pairs = None
         self.time, self.step_count = float(attrs["time"]), int(attrs["step"])
         for key in ("hourglass", "viscous", "boundary_work"):
             setattr(self.energy, key, float(attrs[key]))
