@@ -54,7 +54,8 @@ class ThreadedKernel:
     code, even on one thread (the 24^3 bench scene: 46.4 against 50.0 ns a
     bond-step), so large scenes run it whatever the thread count, and small ones,
     whose run is mostly compile time, the serial build. Particle loops write only
-    their own rows, so the two give the same numbers (tests/test_threads.py).
+    their own rows, or (the force pass) rows in an order no thread count changes, so
+    the two give the same numbers (tests/test_threads.py).
 
     numba's serial builds keep the reference counts of every array an inlined helper
     takes once that helper branches (50-100 ns a bond); the parfor pipeline drops

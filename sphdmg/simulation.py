@@ -21,6 +21,7 @@ from .core.contact import SKIN, contact_forces, contact_pairs, largest_move
 from .core.damage import (bond_areas, detach, lattice_area_scale, particle_measures, rows_with, symmetrise,
                           tension_bounds)
 from .core.forces import bond_forces, hourglass_stiffness
+from .core.integration import deposit_heat, drift, kick, power, wave_dt
 from .core.kinematics import MODEL_PLASTIC_HYDRO, correction, deformation_and_stress
 from .deck.models import Deck
 from .setup.laws import compile_damage
@@ -96,7 +97,6 @@ class Simulation:
         self._rate_form = s.model[s.material[:n]] == MODEL_PLASTIC_HYDRO
         self._need_rate = bool(self._rate_form.any())
         self.force = np.zeros((n, 3))
-        self._inverse_mass = (1.0 / s.mass)[:, None]
         self.hourglass_force = np.zeros((n, 3))
         self.viscous_force = np.zeros((n, 3))
         self.viscous_heat = np.zeros(n)
@@ -302,8 +302,7 @@ class Simulation:
         """CFL on the wave speed, and a fixed fraction of the stability limit of the
         stiffest penalty spring (contact, hourglass), whichever is smaller."""
         s = self.scene
-        speed = np.sqrt(np.einsum("ij,ij->i", self.v[: s.n], self.v[: s.n]))
-        dt = min(self.deck.time.cfl * np.min(s.h[: s.n] / (self.sound_speed[: s.n] + speed)), self.spring_dt())
+        dt = min(self.deck.time.cfl * wave_dt(s.h, self.sound_speed, self.v, s.n), self.spring_dt())
         if self.deck.time.dt is not None:
             dt = min(dt, self.deck.time.dt)
         return float(dt)
@@ -311,32 +310,29 @@ class Simulation:
     def step(self, dt: float):
         s, n = self.scene, self.scene.n
         self._clock("other")
-        inv_m = self._inverse_mass
-        self.v[:n] += 0.5 * dt * self.force * inv_m
+        kick(self.v, self.force, s.mass, 0.5 * dt, n)
         self.apply_constraints()
-        self.x[:n] += dt * self.v[:n]
+        drift(self.x, self.v, dt, n)
         self._clock("integration and boundaries")
         self.compute_forces(dt)
         # viscous heat: internal energy of rate-form materials, a loss for elastic ones
-        heat = dt * self.viscous_heat
-        self.material_state[self._rate_form, 1] += heat[self._rate_form] / s.volume[:n][self._rate_form]
-        self.energy.viscous += float(heat[~self._rate_form].sum())
-        self.v[:n] += 0.5 * dt * self.force * inv_m
+        self.energy.viscous += deposit_heat(self.viscous_heat, dt, self._rate_form, s.volume, self.material_state, n)
+        kick(self.v, self.force, s.mass, 0.5 * dt, n)
         self.apply_constraints()
         # the work of the non-conservative forces, trapezoidal in time
-        power = self._power(self.hourglass_force)
-        self.energy.hourglass -= 0.5 * dt * (self._hourglass_power + power)
-        self._hourglass_power = power
+        hourglass_power = self._power(self.hourglass_force)
+        self.energy.hourglass -= 0.5 * dt * (self._hourglass_power + hourglass_power)
+        self._hourglass_power = hourglass_power
         if self.damage_laws:
-            power = self._power(self.withheld_force)
-            self.energy.damage += 0.5 * dt * (self._damage_power + power)
-            self._damage_power = power
+            damage_power = self._power(self.withheld_force)
+            self.energy.damage += 0.5 * dt * (self._damage_power + damage_power)
+            self._damage_power = damage_power
         self.time += dt
         self._clock("integration and boundaries")
         self.step_count += 1
 
     def _power(self, f) -> float:
-        return float(np.einsum("ij,ij->", f, self.v[: self.scene.n]))
+        return power(f, self.v, self.scene.n)
 
     def measure_energy(self) -> Energy:
         s = self.scene
