@@ -74,8 +74,9 @@ def _bonded(i, j, offsets, neighbours, damage):
 
 # The pair list keeps every pair within the contact distance plus this fraction of the
 # largest one, and serves until a candidate has moved half of it or a bond has failed:
-# at 300 m/s and CFL 0.3 a particle crosses 0.015 spacings a step, so the search,
-# which cost more than the forces themselves, runs every ~30 steps instead of every step.
+# at 300 m/s and CFL 0.3 a particle crosses 0.017 spacings a step, so the search,
+# which cost more than the forces themselves, runs every ~15 steps instead of every
+# step (3 searches in the first 60 steps of the bench scene).
 SKIN = 0.5
 
 

@@ -108,7 +108,6 @@ def reverse_bonds(offsets: np.ndarray, neighbours: np.ndarray, n: int) -> np.nda
     return reverse
 
 
-
 @jit
 def _pair_slabs(offsets, neighbours, n, upper):
     span = 0
