@@ -8,6 +8,8 @@ import pytest
 
 from conftest import cracking_block, deck_from, example
 from sphdmg.core.damage import lattice_area_scale, tension_bounds
+from sphdmg.core.drivers import drivers
+from sphdmg.hookspecs import Q, jit
 from sphdmg.simulation import Simulation
 
 
@@ -191,17 +193,28 @@ def test_tension_bounds_are_never_below_the_largest_principal_stress():
     assert np.allclose(bound[1000:1010], 2e8, rtol=1e-15)
 
 
-def _with_and_without_screen(deck, end):
-    runs = []
+@jit
+def counting_traction_index(q, params):
+    """Cochran-Banner's criterion that also counts its calls in params[1] (serial builds only)."""
+    params[1] += 1.0
+    return q[Q.TRACTION] / params[0]
+
+
+def _with_and_without_screen(deck, end, count_calls):
+    runs, calls = [], []
     for screened in (True, False):
         sim = Simulation(deck)
         assert all(law.screened for law in sim.damage_laws)
         for law in sim.damage_laws:
             law.screened = screened
+            if count_calls:
+                law.driver = drivers(counting_traction_index, law.growth, law.rule)
+                law.criterion_params = np.array([law.criterion_params[0], 0.0])
         while sim.time < end:
             sim.step(sim.stable_dt())
         runs.append(sim)
-    return runs
+        calls.append(sum(law.criterion_params[1] for law in sim.damage_laws) if count_calls else None)
+    return runs, calls
 
 
 @pytest.mark.parametrize("scene", ["flyer plate 1D", "cracking block 3D"])
@@ -215,8 +228,13 @@ def test_skipping_rows_that_cannot_initiate_changes_nothing(scene):
         end = 4e-6  # spall at 3.1 us
     else:
         deck, end = cracking_block(), 2e-7
-    screened, full = _with_and_without_screen(deck, end)
+    # the 1D bar runs the serial builds, where the criterion can count its calls
+    (screened, full), (calls_screened, calls_full) = _with_and_without_screen(deck, end, scene == "flyer plate 1D")
     assert (full.damage >= 1.0).sum() > 0, "the run must break bonds"
     assert np.array_equal(screened.damage, full.damage)
     assert np.array_equal(screened.damaging, full.damaging)
     assert np.array_equal(screened.x, full.x)
+    if scene == "flyer plate 1D":
+        # a skipped row costs one criterion call, a checked one a call per bond (4-5 in
+        # 1D), so this is most rows skipped in most steps (measured 0.29)
+        assert calls_screened < 0.4 * calls_full, (calls_screened, calls_full)
