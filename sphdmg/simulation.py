@@ -98,7 +98,6 @@ class Simulation:
         self._need_rate = bool(self._rate_form.any())
         self.force = np.zeros((n, 3))
         self.hourglass_force = np.zeros((n, 3))
-        self.viscous_force = np.zeros((n, 3))
         self.viscous_heat = np.zeros(n)
         visc = deck.viscosity
         self._viscosity = (visc.linear, visc.quadratic) if visc is not None else (0.0, 0.0)
@@ -194,7 +193,7 @@ class Simulation:
         bond_forces(self.x, self.v, s.X, s.volume, s.density, self.J, self.sound_speed, s.offsets, s.upper,
                     s.neighbours, s.reverse, s.slab_width, self.damage, s.gradient_weight, s.hourglass_weight, s.h,
                     s.dim, s.n, self.M, self.F, self.supported, s.hourglass_modulus, self.deck.hourglass.coefficient,
-                    *self._viscosity, self.force, self.hourglass_force, self.viscous_force, self.viscous_heat,
+                    *self._viscosity, self.force, self.hourglass_force, self.viscous_heat,
                     self.withheld_force)
         clock("bond forces")
         if self._has_contact:

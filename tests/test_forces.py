@@ -35,7 +35,7 @@ def _disturbed_bar():
 
 
 def _row_sums(sim):
-    """(force, hourglass, viscous, heat, withheld) of every real particle from its own row."""
+    """(force, hourglass part, viscous heat, withheld part) of every real particle from its own row."""
     s = sim.scene
     n = s.n
     i = np.repeat(np.arange(n), np.diff(s.offsets))
@@ -81,8 +81,7 @@ def _row_sums(sim):
         np.add.at(out, i, values)
         return out
 
-    return (per_row(intact[:, None] * t + q + p), per_row(q), per_row(p), per_row(0.5 * c * approach),
-            per_row(w[:, None] * t))
+    return (per_row(intact[:, None] * t + q + p), per_row(q), per_row(0.5 * c * approach), per_row(w[:, None] * t))
 
 
 def test_each_pair_once_gives_the_per_row_sums_of_every_force_part():
@@ -93,9 +92,9 @@ def test_each_pair_once_gives_the_per_row_sums_of_every_force_part():
     bond_forces(sim.x, sim.v, s.X, s.volume, s.density, sim.J, sim.sound_speed, s.offsets, s.upper, s.neighbours,
                 s.reverse, s.slab_width, sim.damage, s.gradient_weight, s.hourglass_weight, s.h, s.dim, s.n, sim.M,
                 sim.F, sim.supported, s.hourglass_modulus, sim.deck.hourglass.coefficient, *sim._viscosity, sim.force,
-                sim.hourglass_force, sim.viscous_force, sim.viscous_heat, sim.withheld_force)
-    computed = (sim.force, sim.hourglass_force, sim.viscous_force, sim.viscous_heat, sim.withheld_force)
-    for name, got, expected in zip(("force", "hourglass", "viscous", "heat", "withheld"), computed, _row_sums(sim)):
+                sim.hourglass_force, sim.viscous_heat, sim.withheld_force)
+    computed = (sim.force, sim.hourglass_force, sim.viscous_heat, sim.withheld_force)
+    for name, got, expected in zip(("force", "hourglass", "heat", "withheld"), computed, _row_sums(sim)):
         assert np.abs(expected).max() > 0, name
         # sums in another order: round-off of the largest term
         assert np.allclose(got, expected, rtol=0, atol=1e-12 * np.abs(expected).max()), name

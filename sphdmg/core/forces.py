@@ -24,9 +24,10 @@ from .kernel import norms, shape_and_slope
 @jit(parallel=True)
 def bond_forces(x, v, X, volume, density, J, sound_speed, offsets, upper, neighbours, reverse, slab_width, damage,
                 gradient_weight, hourglass_weight, h, dim, n, M, F, supported, hourglass_modulus,
-                hourglass_coefficient, viscosity_linear, viscosity_quadratic, force, hourglass_force, viscous_force,
-                viscous_heat, withheld_force):
-    """Internal force on every real particle, and its hourglass and viscous parts.
+                hourglass_coefficient, viscosity_linear, viscosity_quadratic, force, hourglass_force, viscous_heat,
+                withheld_force):
+    """Internal force on every real particle, its hourglass part (whose work the energy
+    balance books) and the heat its viscous part dissipates.
 
     A pair acts with the larger damage of its two bonds, as core.damage.symmetrise
     would leave them: a law whose quantities differ at the two ends (material axes)
@@ -62,7 +63,7 @@ def bond_forces(x, v, X, volume, density, J, sound_speed, offsets, upper, neighb
         current_density[i] = density[i] / J[i] if supported[i] and J[i] > 0.0 else 0.0
     for i in prange(n):
         for a in range(3):
-            force[i, a] = hourglass_force[i, a] = viscous_force[i, a] = 0.0
+            force[i, a] = hourglass_force[i, a] = 0.0
             if withheld:
                 withheld_force[i, a] = 0.0
         viscous_heat[i] = 0.0
@@ -168,9 +169,6 @@ def bond_forces(x, v, X, volume, density, J, sound_speed, offsets, upper, neighb
                             heat += 0.5 * c * approach
                             b0, b1, b2 = b0 + c * x0, b1 + c * x1, b2 + c * x2
                             if real_j:
-                                viscous_force[j, 0] -= c * x0
-                                viscous_force[j, 1] -= c * x1
-                                viscous_force[j, 2] -= c * x2
                                 viscous_heat[j] += 0.5 * c * approach
                     if real_j:
                         force[j, 0] -= b0
@@ -182,9 +180,6 @@ def bond_forces(x, v, X, volume, density, J, sound_speed, offsets, upper, neighb
                 hourglass_force[i, 0] += q0
                 hourglass_force[i, 1] += q1
                 hourglass_force[i, 2] += q2
-                viscous_force[i, 0] += p0
-                viscous_force[i, 1] += p1
-                viscous_force[i, 2] += p2
                 viscous_heat[i] += heat
                 if withheld:
                     withheld_force[i, 0] += w0
