@@ -18,8 +18,8 @@ import numpy as np
 from ._jit import SERIAL_BELOW_BONDS, use_serial_builds
 from .core.boundaries import impose_velocity, mirror_kinematics, mirror_tensor
 from .core.contact import SKIN, contact_forces, contact_pairs, largest_move
-from .core.damage import (bond_areas, detach, lattice_area_scale, particle_measures, rows_with, symmetrise,
-                          tension_bounds)
+from .core.damage import (ONE_SIDED, bond_areas, detach, lattice_area_scale, particle_measures, rows_with,
+                          symmetrise, tension_bounds)
 from .core.forces import bond_forces, hourglass_stiffness
 from .core.integration import deposit_heat, drift, kick, power, wave_dt
 from .core.kinematics import MODEL_PLASTIC_HYDRO, correction, deformation_and_stress
@@ -125,6 +125,9 @@ class Simulation:
             self._J_before = np.ones(nt)
             self.tension = np.zeros(nt if any(law.screened for law in self.damage_laws) else 0)
         self.withheld_force = np.zeros((n if self.damage_laws else 0, 3))
+        # the force pass reads the other copy of a bond only where it can differ
+        one_sided = any(law.needs(quantity) for law in self.damage_laws for quantity in ONE_SIDED)
+        self._pair_reverse = s.reverse if one_sided else np.zeros(0, s.reverse.dtype)
         # bond areas are kept only for laws that read them, and follow L^-1; float32 is
         # ample for an area and halves the array (memory per particle, DESIGN §7)
         self.bond_area = np.zeros(s.n_bonds if any(law.needs("area") for law in self.damage_laws) else 0, np.float32)
@@ -191,7 +194,7 @@ class Simulation:
             self.damage_stage(dt)
             clock("damage")
         bond_forces(self.x, self.v, s.X, s.volume, s.density, self.J, self.sound_speed, s.offsets, s.upper,
-                    s.neighbours, s.reverse, s.slab_width, self.damage, s.gradient_weight, s.hourglass_weight, s.h,
+                    s.neighbours, self._pair_reverse, s.slab_width, self.damage, s.gradient_weight, s.hourglass_weight, s.h,
                     s.dim, s.n, self.M, self.F, self.supported, s.hourglass_modulus, self.deck.hourglass.coefficient,
                     *self._viscosity, self.force, self.hourglass_force, self.viscous_heat,
                     self.withheld_force)

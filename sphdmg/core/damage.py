@@ -33,6 +33,12 @@ NEEDS = ("traction", "von_mises", "max_principal", "material_stress", "material_
 # any bond of i, and the driver skips the row unless a bond of it is damaging already.
 SCREENABLE = frozenset({"traction", "max_principal", "von_mises"})
 
+# Quantities seen from one end of a bond (in i's material axes): the only ones with
+# which the two copies of a bond can grow different damage. Every other quantity is
+# the same number in both copies (Q.AREA to the bit by construction, the means by
+# summing the same two values), so both copies of a law's damage stay equal.
+ONE_SIDED = frozenset({"material_stress", "material_direction"})
+
 
 @jit(parallel=True)
 def tension_bounds(sigma, n_total, out):

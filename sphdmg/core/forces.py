@@ -30,8 +30,9 @@ def bond_forces(x, v, X, volume, density, J, sound_speed, offsets, upper, neighb
     balance books) and the heat its viscous part dissipates.
 
     A pair acts with the larger damage of its two bonds, as core.damage.symmetrise
-    would leave them: a law whose quantities differ at the two ends (material axes)
-    can grow them apart between failures.
+    would leave them: a law whose quantities differ at the two ends (material axes,
+    core.damage.ONE_SIDED) can grow them apart between failures. Where no law can,
+    `reverse` is empty and the pair reads its lower row's bond alone.
 
     `withheld_force` (when it has rows) gets the part of the stress force that bond
     damage takes away, sum_j w_ij (P_i A_ij - P_j A_ji). F and the stored energy still
@@ -57,6 +58,7 @@ def bond_forces(x, v, X, volume, density, J, sound_speed, offsets, upper, neighb
     viscous = viscosity_linear > 0.0 or viscosity_quadratic > 0.0
     hourglass = hourglass_coefficient > 0.0
     withheld = len(withheld_force) > 0
+    one_sided = len(reverse) > 0
     # current density, 0 for a particle without F: read per bond, so computed once per particle
     current_density = np.empty(len(J))
     for i in prange(len(J)):
@@ -85,9 +87,10 @@ def bond_forces(x, v, X, volume, density, J, sound_speed, offsets, upper, neighb
                 w0 = w1 = w2 = 0.0
                 for k in range(upper[i], offsets[i + 1]):
                     w = damage[k]
-                    r = reverse[k]
-                    if r >= 0 and damage[r] > w:
-                        w = damage[r]
+                    if one_sided:
+                        r = reverse[k]
+                        if r >= 0 and damage[r] > w:
+                            w = damage[r]
                     intact = 1.0 - w
                     if intact <= 0.0:
                         continue
