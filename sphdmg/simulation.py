@@ -18,8 +18,8 @@ import numpy as np
 from ._jit import SERIAL_BELOW_BONDS, use_serial_builds
 from .core.boundaries import impose_velocity, mirror_kinematics, mirror_tensor
 from .core.contact import SKIN, contact_forces, contact_pairs, largest_move
-from .core.damage import (ONE_SIDED, bond_areas, detach, lattice_area_scale, particle_measures, rows_with,
-                          symmetrise, tension_bounds)
+from .core.damage import (bond_areas, detach, lattice_area_scale, particle_measures, rows_with, symmetrise,
+                          tension_bounds)
 from .core.forces import bond_forces, hourglass_stiffness
 from .core.integration import deposit_heat, drift, kick, power, wave_dt
 from .core.kinematics import MODEL_PLASTIC_HYDRO, correction, deformation_and_stress
@@ -126,7 +126,7 @@ class Simulation:
             self.tension = np.zeros(nt if any(law.screened for law in self.damage_laws) else 0)
         self.withheld_force = np.zeros((n if self.damage_laws else 0, 3))
         # the force pass reads the other copy of a bond only where it can differ
-        one_sided = any(law.needs(quantity) for law in self.damage_laws for quantity in ONE_SIDED)
+        one_sided = not all(law.pairs_once for law in self.damage_laws)
         self._pair_reverse = s.reverse if one_sided else np.zeros(0, s.reverse.dtype)
         # bond areas are kept only for laws that read them, and follow L^-1; float32 is
         # ample for an area and halves the array (memory per particle, DESIGN §7)
@@ -238,7 +238,8 @@ class Simulation:
         for law in self.damage_laws:
             failures += law.driver.damage_bonds(
                 law.first, law.last, law.criterion_params, law.needs_initiation, law.growth_params, law.needs_growth,
-                law.screened, self.tension, tension_max, von_mises_max, self.x, s.X, s.offsets, s.neighbours,
+                law.screened, self.tension, tension_max, von_mises_max, law.pairs_once, s.upper, s.reverse, self.x,
+                s.X, s.offsets, s.neighbours,
                 self.sigma, s.axes, self.von_mises, self.max_principal, volume_change, self.bond_area, dt, self.damage,
                 self.damaging, self.row_damaging, self.bond_state, self.failed)
         if not failures:

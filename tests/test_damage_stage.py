@@ -235,6 +235,36 @@ def test_skipping_rows_that_cannot_initiate_changes_nothing(scene):
     assert np.array_equal(screened.damaging, full.damaging)
     assert np.array_equal(screened.x, full.x)
     if scene == "flyer plate 1D":
-        # a skipped row costs one criterion call, a checked one a call per bond (4-5 in
-        # 1D), so this is most rows skipped in most steps (measured 0.29)
-        assert calls_screened < 0.4 * calls_full, (calls_screened, calls_full)
+        # a skipped row costs one criterion call, a checked one a call per pair (to its
+        # 2-3 higher neighbours in 1D), so this is most rows skipped in most steps
+        # (measured 0.54; 1 with the screen off)
+        assert calls_screened < 0.7 * calls_full, (calls_screened, calls_full)
+
+
+@pytest.mark.parametrize("scene", ["flyer plate 1D", "cracking block 3D"])
+def test_growing_each_pair_once_grows_both_bonds_as_each_would(scene):
+    """Laws that read nothing seen from one end grow each pair from its lower row and
+    copy it to the other (core.damage_template); with every bond grown on its own the
+    run must be the same."""
+    if scene == "flyer plate 1D":
+        deck = deck_from(example("flyer_plate_1d.json"), **{"bodies.flyer.spacing": "100 um",
+                                                              "bodies.target.spacing": "100 um",
+                                                              "bodies.window.spacing": "100 um"})
+        end = 4e-6
+    else:
+        deck, end = cracking_block(), 2e-7
+    runs = []
+    for pairs_once in (True, False):
+        sim = Simulation(deck)
+        assert all(law.pairs_once for law in sim.damage_laws)
+        for law in sim.damage_laws:
+            law.pairs_once = pairs_once
+        while sim.time < end:
+            sim.step(sim.stable_dt())
+        runs.append(sim)
+    once, each = runs
+    growing = (each.damage > 0) & (each.damage < 1)
+    assert (each.damage >= 1.0).any() and growing.any(), "bonds must grow and fail"
+    assert np.array_equal(once.damage, each.damage)
+    assert np.array_equal(once.bond_state, each.bond_state)
+    assert np.array_equal(once.x, each.x)

@@ -332,7 +332,7 @@ def test_chang_chang_in_the_damage_stage_owner_and_symmetrisation():
     state = np.zeros((2, 1))
     nothing = needs_mask([])
     driver = drivers(crit, grow)
-    count = driver.damage_bonds(0, 2, p_init, needs, p_grow, nothing, False, np.zeros(0), 0.0, 0.0, X.copy(), X, offsets,
+    count = driver.damage_bonds(0, 2, p_init, needs, p_grow, nothing, False, np.zeros(0), 0.0, 0.0, False, np.zeros(2, np.int64), np.full(2, -1), X.copy(), X, offsets,
                                 neighbours, sigma, axes, np.zeros(2), np.zeros(2), np.zeros(2), np.zeros(0), 1e-9,
                                 damage, damaging, np.zeros(2, np.bool_), state, failed)
     assert count == 1

@@ -28,8 +28,8 @@ criterion = growth = rule = None  # LAWS
 
 @jit(parallel=True)
 def damage_bonds(first, last, p_init, needs_initiation, p_grow, needs_growth, screened, tension, tension_max,
-                 von_mises_max, x, X, offsets, neighbours, sigma, axes, von_mises, max_principal, volume_change, area, dt,
-                 damage, damaging, row_damaging, state, failed):
+                 von_mises_max, pairs_once, upper, reverse, x, X, offsets, neighbours, sigma, axes, von_mises,
+                 max_principal, volume_change, area, dt, damage, damaging, row_damaging, state, failed):
     """Initiation and growth for the bonds of particles first..last-1; marks in
     `failed` the bonds that reach damage 1 in this step and returns how many.
     A bond not yet damaging pays only for what the criterion reads; a damaging
@@ -39,7 +39,11 @@ def damage_bonds(first, last, p_init, needs_initiation, p_grow, needs_growth, sc
     (core.damage.tension_bounds) and the particles' von Mises stress.
     `volume_change` is V0_i dJ_i of this step, per particle, so that the two copies
     of a bond sum the same two numbers (a fused V0_i * dJ_i + V0_j * dJ_j would
-    round the two copies differently)."""
+    round the two copies differently).
+    `pairs_once`: the laws read no quantity seen from one end (core.damage.ONE_SIDED),
+    so both copies of a bond would grow alike; row i then takes only its bonds to
+    j > i (from `upper[i]`) and copies the result into the bond's `reverse`. That
+    copy lies in row j below upper[j], which no other row writes."""
     growth_only = needs_growth & ~needs_initiation
     count = 0
     for i in prange(first, last):
@@ -51,7 +55,7 @@ def damage_bonds(first, last, p_init, needs_initiation, p_grow, needs_growth, sc
                 q[Q.VON_MISES] = 0.5 * (von_mises[i] + von_mises_max)
             if criterion(q, p_init) < 1.0:
                 continue
-        for k in range(offsets[i], offsets[i + 1]):
+        for k in range(upper[i] if pairs_once else offsets[i], offsets[i + 1]):
             if damage[k] >= 1.0:
                 continue
             j = neighbours[k]
@@ -89,6 +93,11 @@ def damage_bonds(first, last, p_init, needs_initiation, p_grow, needs_growth, sc
                 if damage[k] >= 1.0:
                     failed[k] = True
                     count += 1
+            if pairs_once and reverse[k] >= 0:
+                r = reverse[k]
+                damage[r], damaging[r], failed[r] = damage[k], damaging[k], failed[k]
+                for c in range(state.shape[1]):
+                    state[r, c] = state[k, c]
     return count
 
 

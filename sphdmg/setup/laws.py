@@ -12,7 +12,7 @@ from typing import Callable
 
 import numpy as np
 
-from ..core.damage import SCREENABLE, needs_mask
+from ..core.damage import ONE_SIDED, SCREENABLE, needs_mask
 from ..core.drivers import drivers
 from ..registry import get_registry
 
@@ -32,6 +32,7 @@ class BodyDamage:
     state_size: int
     driver: ModuleType  # damage_bonds and visibility_bonds compiled with these kernels (core.drivers)
     screened: bool = False  # rows that cannot initiate are skipped (a monotone criterion of SCREENABLE quantities)
+    pairs_once: bool = False  # no ONE_SIDED quantity: each pair is grown once, for both its bonds
 
     def needs(self, quantity: str) -> bool:
         return bool((self.needs_initiation | self.needs_growth) & needs_mask([quantity]))
@@ -58,5 +59,6 @@ def compile_damage(deck, scene) -> list[BodyDamage]:
                               np.asarray(p_grow, float), rule, np.asarray(p_rule, float),
                               needs_mask(initiation.needs), needs_mask(growth.needs), growth.state_size,
                               drivers(criterion, grow, rule),
-                              screened=initiation.monotone and initiation.needs <= SCREENABLE))
+                              screened=initiation.monotone and initiation.needs <= SCREENABLE,
+                              pairs_once=not ((initiation.needs | growth.needs) & ONE_SIDED)))
     return out
