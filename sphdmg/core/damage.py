@@ -2,8 +2,9 @@
 shares. The drivers that call a body's law kernels (initiation and growth,
 visibility) are in `damage_template.py`, compiled per set of laws by `drivers`.
 
-Each particle loop writes only the bonds of its own row; a bond and its reverse
-are made equal afterwards (the larger damage wins), so the bond forces stay
+Each particle loop writes only the bonds of its own row (the damage driver also
+the reverse copies of its pairs, for laws that grow both alike); a bond and its
+reverse are made equal afterwards (the larger damage wins), so the bond forces stay
 pairwise antisymmetric.
 """
 

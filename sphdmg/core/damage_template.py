@@ -5,7 +5,9 @@ replaced by imports of a body's kernels, so that `criterion`, `growth` and
 `rule` are module globals numba compiles in (and caches), not arguments that
 make every process compile again. The criterion and the growth law are inlined
 into the bond loop (`inlined`): called, they cost 4 ns a bond for passing the
-quantity row and the bond's state view. Each particle loop writes only its own row.
+quantity row and the bond's state view. Each particle loop writes only its own row,
+and with `pairs_once` the reverse copies of its bonds to higher rows, which no other
+row writes.
 """
 
 import numpy as np
