@@ -194,10 +194,10 @@ class Simulation:
             self.damage_stage(dt)
             clock("damage")
         bond_forces(self.x, self.v, s.X, s.volume, s.density, self.J, self.sound_speed, s.offsets, s.upper,
-                    s.neighbours, self._pair_reverse, s.slab_width, self.damage, s.gradient_weight, s.hourglass_weight, s.h,
-                    s.dim, s.n, self.M, self.F, self.supported, s.hourglass_modulus, self.deck.hourglass.coefficient,
-                    *self._viscosity, self.force, self.hourglass_force, self.viscous_heat,
-                    self.withheld_force)
+                    s.neighbours, self._pair_reverse, s.slab_width, self.damage, s.gradient_weight,
+                    s.hourglass_weight, s.h, s.dim, s.n, self.M, self.F, self.supported, s.hourglass_modulus,
+                    self.deck.hourglass.coefficient, *self._viscosity, self.force, self.hourglass_force,
+                    self.viscous_heat, self.withheld_force)
         clock("bond forces")
         if self._has_contact:
             candidates = s.contact_candidates

@@ -1,6 +1,5 @@
 """Symmetry planes (mirror ghosts) and velocity constraints."""
 
-import numpy as np
 from numba import prange
 
 from .._jit import jit

@@ -14,6 +14,7 @@ import numpy as np
 from numba import prange
 
 from .._jit import jit
+from .rows import first_bond_at_least
 
 
 @jit
@@ -62,14 +63,8 @@ def build_grid(x, candidates, cell, dim):
 @jit
 def _bonded(i, j, offsets, neighbours, damage):
     """Whether i holds an intact bond to j (rows are sorted by neighbour)."""
-    lo, hi = offsets[i], offsets[i + 1]
-    while lo < hi:
-        mid = (lo + hi) // 2
-        if neighbours[mid] < j:
-            lo = mid + 1
-        else:
-            hi = mid
-    return lo < offsets[i + 1] and neighbours[lo] == j and damage[lo] < 1.0
+    k = first_bond_at_least(offsets, neighbours, i, j)
+    return k < offsets[i + 1] and neighbours[k] == j and damage[k] < 1.0
 
 
 # The pair list keeps every pair within the contact distance plus this fraction of the

@@ -42,9 +42,9 @@ def deposit_heat(viscous_heat, dt, rate_form, volume, material_state, n):
 
 @jit(parallel=True)
 def power(f, v, n):
-    """sum_i f_i . v_i over the real particles (f may have no rows: 0)."""
+    """sum_i f_i . v_i over the real particles."""
     total = 0.0
-    for i in prange(min(n, len(f))):
+    for i in prange(n):
         total += f[i, 0] * v[i, 0] + f[i, 1] * v[i, 1] + f[i, 2] * v[i, 2]
     return total
 

@@ -9,6 +9,7 @@ import numpy as np
 from numba import prange
 
 from .._jit import SERIAL_BELOW_BONDS, jit
+from ..core.rows import first_bond_at_least
 
 # particles below which the search runs serial: milliseconds of work either way
 SERIAL_SEARCH_BELOW = 2000
@@ -47,7 +48,7 @@ def _scan(X, radius, body, n, lo, cell, dims, start, order, fill, offsets, neigh
                                 neighbours[k] = j
                             k += 1
         if fill:
-            neighbours[offsets[i]:k].sort()  # sorted rows: reverse bonds and the contact search bisect them
+            neighbours[offsets[i]:k].sort()  # sorted rows: core.rows bisects them (reverse bonds, pair slabs, contact)
         else:
             counts[i] = k
 
@@ -90,14 +91,7 @@ def _reverse_rows(offsets, neighbours, n, reverse):
             if j >= n:
                 reverse[k] = -1  # a ghost has no row
                 continue
-            lo, hi = offsets[j], offsets[j + 1]
-            while lo < hi:  # rows are sorted: bisect row j for i
-                mid = (lo + hi) // 2
-                if neighbours[mid] < i:
-                    lo = mid + 1
-                else:
-                    hi = mid
-            reverse[k] = lo
+            reverse[k] = first_bond_at_least(offsets, neighbours, j, i)
 
 
 def reverse_bonds(offsets: np.ndarray, neighbours: np.ndarray, n: int) -> np.ndarray:
@@ -112,15 +106,8 @@ def reverse_bonds(offsets: np.ndarray, neighbours: np.ndarray, n: int) -> np.nda
 def _pair_slabs(offsets, neighbours, n, upper):
     span = 0
     for i in range(n):
-        lo, hi = offsets[i], offsets[i + 1]
-        while lo < hi:  # rows are sorted: bisect row i for the first j > i
-            mid = (lo + hi) // 2
-            if neighbours[mid] <= i:
-                lo = mid + 1
-            else:
-                hi = mid
-        upper[i] = lo
-        for k in range(lo, offsets[i + 1]):
+        upper[i] = first_bond_at_least(offsets, neighbours, i, i + 1)
+        for k in range(upper[i], offsets[i + 1]):
             j = neighbours[k]
             if j < n and j - i > span:
                 span = j - i
