@@ -96,6 +96,9 @@ class Simulation:
         self.sound_speed = s.wave_speed.copy()
         self._rate_form = s.model[s.material[:n]] == MODEL_PLASTIC_HYDRO
         self._need_rate = bool(self._rate_form.any())
+        # rows whose last F rests on other bonds or another L^-1 than the next will
+        # (core.kinematics: the others take their rate from the change of F)
+        self.rate_from_velocities = np.ones(n, np.bool_)
         self.force = np.zeros((n, 3))
         self.hourglass_force = np.zeros((n, 3))
         self.viscous_heat = np.zeros(n)
@@ -161,6 +164,7 @@ class Simulation:
         rows = np.ones(s.n, np.bool_) if rows is None else rows
         correction(s.X, s.volume, s.offsets, s.neighbours, self.damage, s.gradient_weight, s.dim, s.n, self.Linv,
                    self.supported, rows)
+        self.rate_from_velocities |= rows
         if len(s.ghost_source):
             mirror_tensor(self.Linv, s.n, s.ghost_source, s.ghost_R)
             self.supported[s.n:] = self.supported[s.ghost_source]
@@ -181,8 +185,8 @@ class Simulation:
         clock("symmetry ghosts")
         deformation_and_stress(self.x, self.v, s.X, s.volume, s.offsets, s.neighbours, self.damage, s.gradient_weight,
                                s.dim, s.n, dt, self.Linv, self.supported, s.material, s.model, s.stiffness, s.params,
-                               s.axes, self.F, self.J, self.M, self.sigma, self.deviator, self.material_state,
-                               self.stored_energy, self.sound_speed, self._need_rate)
+                               s.axes, self.rate_from_velocities, self.F, self.J, self.M, self.sigma, self.deviator,
+                               self.material_state, self.stored_energy, self.sound_speed, self._need_rate)
         clock("deformation and stress")
         if len(s.ghost_source):
             mirror_tensor(self.F, s.n, s.ghost_source, s.ghost_R)

@@ -83,32 +83,59 @@ CHUNK = 64
 
 @jit(parallel=True)
 def deformation_and_stress(x, v, X, volume, offsets, neighbours, damage, gradient_weight, dim, n, dt, Linv, supported,
-                           material, model, stiffness, params, axes,
+                           material, model, stiffness, params, axes, rate_from_velocities,
                            F, J, M, sigma, deviator, state, stored_energy, sound_speed, need_rate):
     """F_i (and its rate when a rate-form material needs it), J_i, Cauchy sigma_i,
     M_i = P_i Linv_i (what the force pass needs) and the energy stored per
     reference volume (elastic strain energy, or internal energy), for every real
-    particle. Writes row i only."""
+    particle. Writes row i only.
+
+    The rate is the change of F over the step, (F - F_last) / dt: the drift moved
+    every particle, ghosts included, by dt times the velocity the rate would sum,
+    so on the same bonds and L^-1 the two are one sum, and the difference skips a
+    second pass over the bonds. A row in `rate_from_velocities` (its bond set or
+    L^-1 changed since F_last, or it has none) sums the velocities instead; the
+    pass clears the flag."""
     for chunk in prange((n + CHUNK - 1) // CHUNK):
-        work = np.empty((9, 3, 3))
-        Fr, Fdot, P, material_work = work[0], work[1], work[2], work[3:]
+        work = np.empty((10, 3, 3))
+        Fr, Fdot, P, Fnew, material_work = work[0], work[1], work[2], work[3], work[4:]
         for i in range(chunk * CHUNK, min(n, (chunk + 1) * CHUNK)):
             # sum_j (x_j - x_i) (x) V_j grad W_ij, and the same with v for the rate
+            sum_velocities = need_rate and (rate_from_velocities[i] or dt <= 0.0)
             Fx = Fv = ZERO_3X3
-            for k in range(offsets[i], offsets[i + 1]):
-                if damage[k] >= 1.0:
-                    continue
-                j = neighbours[k]
-                s = volume[j] * gradient_weight[k]
-                g0, g1, g2 = s * (X[j, 0] - X[i, 0]), s * (X[j, 1] - X[i, 1]), s * (X[j, 2] - X[i, 2])
-                Fx = _add_outer(Fx, x[j, 0] - x[i, 0], x[j, 1] - x[i, 1], x[j, 2] - x[i, 2], g0, g1, g2)
-                if need_rate:
+            if sum_velocities:
+                for k in range(offsets[i], offsets[i + 1]):
+                    if damage[k] >= 1.0:
+                        continue
+                    j = neighbours[k]
+                    s = volume[j] * gradient_weight[k]
+                    g0, g1, g2 = s * (X[j, 0] - X[i, 0]), s * (X[j, 1] - X[i, 1]), s * (X[j, 2] - X[i, 2])
+                    Fx = _add_outer(Fx, x[j, 0] - x[i, 0], x[j, 1] - x[i, 1], x[j, 2] - x[i, 2], g0, g1, g2)
                     Fv = _add_outer(Fv, v[j, 0] - v[i, 0], v[j, 1] - v[i, 1], v[j, 2] - v[i, 2], g0, g1, g2)
+                _store(Fv, Fr)
+                matmul3_bt(Fr, Linv[i], Fdot)
+            else:
+                for k in range(offsets[i], offsets[i + 1]):
+                    if damage[k] >= 1.0:
+                        continue
+                    j = neighbours[k]
+                    s = volume[j] * gradient_weight[k]
+                    g0, g1, g2 = s * (X[j, 0] - X[i, 0]), s * (X[j, 1] - X[i, 1]), s * (X[j, 2] - X[i, 2])
+                    Fx = _add_outer(Fx, x[j, 0] - x[i, 0], x[j, 1] - x[i, 1], x[j, 2] - x[i, 2], g0, g1, g2)
+            rate_from_velocities[i] = False
             _store(Fx, Fr)
-            Fi = F[i]
-            matmul3_bt(Fr, Linv[i], Fi)
+            matmul3_bt(Fr, Linv[i], Fnew)
             for a in range(dim, 3):
-                Fi[a, a] = 1.0
+                Fnew[a, a] = 1.0
+            Fi = F[i]
+            if need_rate and not sum_velocities:
+                inv_dt = 1.0 / dt
+                for a in range(3):
+                    for b in range(3):
+                        Fdot[a, b] = (Fnew[a, b] - Fi[a, b]) * inv_dt
+            for a in range(3):
+                for b in range(3):
+                    Fi[a, b] = Fnew[a, b]
             J[i] = det3(Fi)
             if not supported[i] or J[i] <= 0.0:
                 # no support (or a mapping turned inside out across a crack), no stress:
@@ -122,8 +149,6 @@ def deformation_and_stress(x, v, X, volume, offsets, neighbours, damage, gradien
                 continue
             mat = material[i]
             if model[mat] == MODEL_PLASTIC_HYDRO:
-                _store(Fv, Fr)
-                matmul3_bt(Fr, Linv[i], Fdot)
                 stored_energy[i] = plastic_hydro_update(Fi, Fdot, dt, params[mat], deviator[i], state[i], sigma[i], P,
                                                         material_work)
                 sound_speed[i] = state[i, 4]
