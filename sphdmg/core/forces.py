@@ -85,6 +85,20 @@ def bond_forces(x, v, X, volume, density, J, sound_speed, offsets, upper, neighb
                 p0 = p1 = p2 = 0.0
                 heat = 0.0
                 w0 = w1 = w2 = 0.0
+                # row i's terms as locals: LLVM cannot tell that the stores into row j
+                # miss them, and would load them again for every pair (2.5 % of the pass)
+                Mi00, Mi01, Mi02 = M[i, 0, 0], M[i, 0, 1], M[i, 0, 2]
+                Mi10, Mi11, Mi12 = M[i, 1, 0], M[i, 1, 1], M[i, 1, 2]
+                Mi20, Mi21, Mi22 = M[i, 2, 0], M[i, 2, 1], M[i, 2, 2]
+                Fi00, Fi01, Fi02 = F[i, 0, 0], F[i, 0, 1], F[i, 0, 2]
+                Fi10, Fi11, Fi12 = F[i, 1, 0], F[i, 1, 1], F[i, 1, 2]
+                Fi20, Fi21, Fi22 = F[i, 2, 0], F[i, 2, 1], F[i, 2, 2]
+                Xi0, Xi1, Xi2 = X[i, 0], X[i, 1], X[i, 2]
+                xi0, xi1, xi2 = x[i, 0], x[i, 1], x[i, 2]
+                vi0, vi1, vi2 = v[i, 0], v[i, 1], v[i, 2]
+                hm_i = hourglass_modulus[i]
+                c_i = sound_speed[i]
+                m_i = density[i] * Vi
                 for k in range(upper[i], offsets[i + 1]):
                     w = damage[k]
                     if one_sided:
@@ -96,16 +110,16 @@ def bond_forces(x, v, X, volume, density, J, sound_speed, offsets, upper, neighb
                         continue
                     j = neighbours[k]
                     real_j = j < n
-                    d0, d1, d2 = X[j, 0] - X[i, 0], X[j, 1] - X[i, 1], X[j, 2] - X[i, 2]
+                    d0, d1, d2 = X[j, 0] - Xi0, X[j, 1] - Xi1, X[j, 2] - Xi2
                     VV = Vi * volume[j]
                     s = VV * gradient_weight[k]
                     g0, g1, g2 = s * d0, s * d1, s * d2
-                    t0 = ((M[i, 0, 0] + M[j, 0, 0]) * g0 + (M[i, 0, 1] + M[j, 0, 1]) * g1
-                          + (M[i, 0, 2] + M[j, 0, 2]) * g2)
-                    t1 = ((M[i, 1, 0] + M[j, 1, 0]) * g0 + (M[i, 1, 1] + M[j, 1, 1]) * g1
-                          + (M[i, 1, 2] + M[j, 1, 2]) * g2)
-                    t2 = ((M[i, 2, 0] + M[j, 2, 0]) * g0 + (M[i, 2, 1] + M[j, 2, 1]) * g1
-                          + (M[i, 2, 2] + M[j, 2, 2]) * g2)
+                    t0 = ((Mi00 + M[j, 0, 0]) * g0 + (Mi01 + M[j, 0, 1]) * g1
+                          + (Mi02 + M[j, 0, 2]) * g2)
+                    t1 = ((Mi10 + M[j, 1, 0]) * g0 + (Mi11 + M[j, 1, 1]) * g1
+                          + (Mi12 + M[j, 1, 2]) * g2)
+                    t2 = ((Mi20 + M[j, 2, 0]) * g0 + (Mi21 + M[j, 2, 1]) * g1
+                          + (Mi22 + M[j, 2, 2]) * g2)
                     # the force on i, and on j when j has a row; hourglass and viscous
                     # terms add to it below
                     b0, b1, b2 = intact * t0, intact * t1, intact * t2
@@ -126,20 +140,20 @@ def bond_forces(x, v, X, volume, density, J, sound_speed, offsets, upper, neighb
                         wi = 0.5 if active_j else 1.0
                         wi = wi if active_i else 0.0
                         wj = 1.0 - wi
-                        x0, x1, x2 = x[j, 0] - x[i, 0], x[j, 1] - x[i, 1], x[j, 2] - x[i, 2]
+                        x0, x1, x2 = x[j, 0] - xi0, x[j, 1] - xi1, x[j, 2] - xi2
                         # floored so that two particles pressed onto one point give no 0/0
                         rsq = max(x0 * x0 + x1 * x1 + x2 * x2, 1e-24 * hi * hi)
                         if hourglass:
                             # what the ends' F predict for the current bond, less the bond
-                            e0 = (wi * (F[i, 0, 0] * d0 + F[i, 0, 1] * d1 + F[i, 0, 2] * d2)
+                            e0 = (wi * (Fi00 * d0 + Fi01 * d1 + Fi02 * d2)
                                   + wj * (F[j, 0, 0] * d0 + F[j, 0, 1] * d1 + F[j, 0, 2] * d2) - x0)
-                            e1 = (wi * (F[i, 1, 0] * d0 + F[i, 1, 1] * d1 + F[i, 1, 2] * d2)
+                            e1 = (wi * (Fi10 * d0 + Fi11 * d1 + Fi12 * d2)
                                   + wj * (F[j, 1, 0] * d0 + F[j, 1, 1] * d1 + F[j, 1, 2] * d2) - x1)
-                            e2 = (wi * (F[i, 2, 0] * d0 + F[i, 2, 1] * d1 + F[i, 2, 2] * d2)
+                            e2 = (wi * (Fi20 * d0 + Fi21 * d1 + Fi22 * d2)
                                   + wj * (F[j, 2, 0] * d0 + F[j, 2, 1] * d1 + F[j, 2, 2] * d2) - x2)
                             # the mismatch along the bond is (e . x)/r (> 0: j sits closer than F
                             # predicts) and it pushes along x/r, so only r^2 is needed
-                            stiffness = (hourglass_coefficient * 0.5 * (hourglass_modulus[i] + hourglass_modulus[j])
+                            stiffness = (hourglass_coefficient * 0.5 * (hm_i + hourglass_modulus[j])
                                          * intact * VV * hourglass_weight[k])
                             c = -stiffness * (e0 * x0 + e1 * x1 + e2 * x2) / rsq
                             q0 += c * x0
@@ -151,18 +165,18 @@ def bond_forces(x, v, X, volume, density, J, sound_speed, offsets, upper, neighb
                                 hourglass_force[j, 1] -= c * x1
                                 hourglass_force[j, 2] -= c * x2
                         if viscous:
-                            approach = ((v[j, 0] - v[i, 0]) * x0 + (v[j, 1] - v[i, 1]) * x1
-                                        + (v[j, 2] - v[i, 2]) * x2)
+                            approach = ((v[j, 0] - vi0) * x0 + (v[j, 1] - vi1) * x1
+                                        + (v[j, 2] - vi2) * x2)
                             # receding pairs get Pi = 0 through approach = 0, without a branch that
                             # round-off velocities make unpredictable
                             approach = min(approach, 0.0)
                             length = np.sqrt(rsq)
                             den = rsq + 0.01 * hi * hi
                             rho = wi * rho_i + wj * rho_j
-                            c_ij = 0.5 * (sound_speed[i] + sound_speed[j])
+                            c_ij = 0.5 * (c_i + sound_speed[j])
                             # m_i m_j Pi grad W(x_ij), pushing i away from j, with mu = h approach / den,
                             # over one division
-                            c = (intact * density[i] * Vi * density[j] * volume[j] * dw_norm
+                            c = (intact * m_i * density[j] * volume[j] * dw_norm
                                  * shape_and_slope(length * inv_h)[1] * hi * approach
                                  * (viscosity_quadratic * hi * approach - viscosity_linear * c_ij * den)
                                  / (den * den * rho * length))

@@ -47,7 +47,7 @@ def bulk_modulus(material) -> float:
     return float(pack(material)[BULK])
 
 
-@jit
+@jit(inline=True)
 def eos_terms(J, prm):
     """(A, B) of p = A + B E at volume ratio J."""
     mu = 1.0 / J - 1.0
@@ -55,67 +55,74 @@ def eos_terms(J, prm):
         return prm[BULK] * mu, 0.0
     rho_c2 = prm[RHO0] * prm[C0] * prm[C0]
     g0, b = prm[GAMMA0], prm[B]
-    if mu > 0.0:
-        den = 1.0 - (prm[S1] - 1.0) * mu - prm[S2] * mu * mu / (mu + 1.0) - prm[S3] * mu**3 / (mu + 1.0) ** 2
-        A = rho_c2 * mu * (1.0 + (1.0 - 0.5 * g0) * mu - 0.5 * b * mu * mu) / (den * den)
-    else:
-        A = rho_c2 * mu
-    return A, g0 + b * mu
+    if mu <= 0.0:
+        return rho_c2 * mu, g0 + b * mu
+    mu_J = mu * J  # mu / (mu + 1), without another division
+    den = 1.0 - mu * ((prm[S1] - 1.0) + prm[S2] * mu_J + prm[S3] * mu_J * mu_J)
+    return rho_c2 * mu * (1.0 + (1.0 - 0.5 * g0) * mu - 0.5 * b * mu * mu) / (den * den), g0 + b * mu
 
 
-@jit
+# Inlined into the deformation pass: called, the row views it takes cost as much as
+# its arithmetic (on the bench scene 2.7 ns a bond called, 2.2 inlined)
+@jit(inline=True)
 def update(F, Fdot, dt, prm, s, state, sigma_out, P_out, work):
     """Advance particle stress over dt. `s` (3x3 deviator) is updated in place;
     state = [plastic strain, internal energy E per ref volume, pressure, J of the
     last update, sound speed]. Writes Cauchy sigma and first Piola-Kirchhoff P.
-    `work` is caller-owned (>= 4, 3, 3) scratch, so that a particle loop allocates nothing."""
-    Finv, l, s_old, ds = work[0], work[1], work[2], work[3]
+    `work` is caller-owned (>= 2, 3, 3) scratch, so that a particle loop allocates nothing."""
+    Finv, l = work[0], work[1]
     J = inv3(F, Finv)
     matmul3(Fdot, Finv, l)
     G = prm[SHEAR]
-    trD = l[0, 0] + l[1, 1] + l[2, 2]
-    for a in range(3):
-        for b in range(3):
-            s_old[a, b] = s[a, b]
-    for a in range(3):
-        for b in range(3):
-            D = 0.5 * (l[a, b] + l[b, a])
-            dev = D - (trD / 3.0 if a == b else 0.0)
-            acc = 2.0 * G * dev
-            # Jaumann: + W s - s W with W = skew(l)
-            for c in range(3):
-                acc += 0.5 * (l[a, c] - l[c, a]) * s_old[c, b] - s_old[a, c] * 0.5 * (l[c, b] - l[b, c])
-            ds[a, b] = acc
-    for a in range(3):
-        for b in range(3):
-            s[a, b] = s_old[a, b] + dt * ds[a, b]
+    # D = sym l, W = skew l; s stays symmetric, and W s - s W = W s + (W s)^T
+    third_trace = (l[0, 0] + l[1, 1] + l[2, 2]) / 3.0
+    d00, d11, d22 = l[0, 0], l[1, 1], l[2, 2]
+    d01, d02, d12 = 0.5 * (l[0, 1] + l[1, 0]), 0.5 * (l[0, 2] + l[2, 0]), 0.5 * (l[1, 2] + l[2, 1])
+    w01, w02, w12 = 0.5 * (l[0, 1] - l[1, 0]), 0.5 * (l[0, 2] - l[2, 0]), 0.5 * (l[1, 2] - l[2, 1])
+    o00, o11, o22, o01, o02, o12 = s[0, 0], s[1, 1], s[2, 2], s[0, 1], s[0, 2], s[1, 2]
+    # Q = W s, W = [[0, w01, w02], [-w01, 0, w12], [-w02, -w12, 0]]
+    q00 = w01 * o01 + w02 * o02
+    q11 = -w01 * o01 + w12 * o12
+    q22 = -w02 * o02 - w12 * o12
+    q01 = w01 * o11 + w02 * o12
+    q10 = -w01 * o00 + w12 * o02
+    q02 = w01 * o12 + w02 * o22
+    q20 = -w02 * o00 - w12 * o01
+    q12 = -w01 * o02 + w12 * o22
+    q21 = -w02 * o01 - w12 * o11
+    two_G = 2.0 * G
+    n00 = o00 + dt * (two_G * (d00 - third_trace) + 2.0 * q00)
+    n11 = o11 + dt * (two_G * (d11 - third_trace) + 2.0 * q11)
+    n22 = o22 + dt * (two_G * (d22 - third_trace) + 2.0 * q22)
+    n01 = o01 + dt * (two_G * d01 + q01 + q10)
+    n02 = o02 + dt * (two_G * d02 + q02 + q20)
+    n12 = o12 + dt * (two_G * d12 + q12 + q21)
     # radial return to sqrt(3/2 s:s) = Y0 + H eps_p
-    ss = 0.0
-    for a in range(3):
-        for b in range(3):
-            ss += s[a, b] * s[a, b]
+    ss = n00 * n00 + n11 * n11 + n22 * n22 + 2.0 * (n01 * n01 + n02 * n02 + n12 * n12)
     equivalent = np.sqrt(1.5 * ss)
     Y = prm[YIELD] + prm[HARDENING] * state[0]
     if equivalent > Y:
         dep = (equivalent - Y) / (3.0 * G + prm[HARDENING])
         scale = (Y + prm[HARDENING] * dep) / equivalent
-        for a in range(3):
-            for b in range(3):
-                s[a, b] *= scale
+        n00, n11, n22, n01, n02, n12 = n00 * scale, n11 * scale, n22 * scale, n01 * scale, n02 * scale, n12 * scale
         state[0] += dep
+    s[0, 0], s[1, 1], s[2, 2] = n00, n11, n22
+    s[0, 1] = s[1, 0] = n01
+    s[0, 2] = s[2, 0] = n02
+    s[1, 2] = s[2, 1] = n12
     # energy per reference volume: deviatoric work with the mid-step deviator,
     # pressure work -1/2 (p_old + p_new) dJ solved for p_new = A + B E_new
-    dev_work = 0.0
-    for a in range(3):
-        for b in range(3):
-            dev_work += 0.5 * (s_old[a, b] + s[a, b]) * 0.5 * (l[a, b] + l[b, a])
+    dev_work = 0.5 * ((o00 + n00) * d00 + (o11 + n11) * d11 + (o22 + n22) * d22
+                      + 2.0 * ((o01 + n01) * d01 + (o02 + n02) * d02 + (o12 + n12) * d12))
     dev_work *= J * dt
     A, B = eos_terms(J, prm)
     dJ = J - state[3]
     E = (state[1] + dev_work - 0.5 * (state[2] + A) * dJ) / (1.0 + 0.5 * B * dJ)
     p = A + B * E
     state[1], state[2], state[3] = E, p, J
-    # sound speed for the time step and the viscosity: (K + 4/3 G) / rho, K = -J dp/dJ
+    # sound speed for the time step and the viscosity: (K + 4/3 G) / rho, K = -J dp/dJ.
+    # A forward difference, off by about 1e-6: the analytic slope is no faster, and
+    # the time step it changes by that much moves the 1D spall (docs/decisions.md)
     h = 1e-6
     A2, B2 = eos_terms(J * (1.0 + h), prm)
     K = -((A2 + B2 * E) - p) / h
@@ -129,4 +136,3 @@ def update(F, Fdot, dt, prm, s, state, sigma_out, P_out, work):
         for b in range(3):
             P_out[a, b] *= J
     return E
-
