@@ -18,8 +18,8 @@ import numpy as np
 from ._jit import SERIAL_BELOW_BONDS, use_serial_builds
 from .core.boundaries import impose_velocity, mirror_kinematics, mirror_tensor
 from .core.contact import SKIN, contact_forces, contact_pairs, largest_move
-from .core.damage import (bond_areas, detach, lattice_area_scale, particle_measures, rows_with, symmetrise,
-                          tension_bounds)
+from .core.damage import (bond_areas, copy_upward, detach, lattice_area_scale, particle_measures, rows_with,
+                          symmetrise, tension_bounds)
 from .core.forces import bond_forces, hourglass_stiffness
 from .core.integration import deposit_heat, drift, kick, power, wave_dt
 from .core.kinematics import MODEL_PLASTIC_HYDRO, correction, deformation_and_stress
@@ -194,7 +194,9 @@ class Simulation:
             self.J[s.n:] = self.J[s.ghost_source]
             self.sound_speed[s.n:] = self.sound_speed[s.ghost_source]
             clock("symmetry ghosts")
-        if self.damage_laws:
+        if self.damage_laws and dt > 0.0:
+            # not at setup or restore (dt 0): the volume change since the J before
+            # would be taken from the fresh J = 1 there, and grow every damaging bond
             self.damage_stage(dt)
             clock("damage")
         bond_forces(self.x, self.v, s.X, s.volume, s.density, self.J, self.sound_speed, s.offsets, s.upper,
@@ -365,9 +367,14 @@ class Simulation:
         """What a restart needs: the state of every particle and bond, and the
         energy accumulated by the non-conservative terms."""
         n = self.scene.n
-        arrays = {"position": self.x[:n], "velocity": self.v[:n], "damage": self.damage,
+        # the force too: it was taken with the mid-step velocity, which viscosity reads
+        arrays = {"position": self.x[:n], "velocity": self.v[:n], "force": self.force, "damage": self.damage,
                   "deviator": self.deviator, "material_state": self.material_state}
         if self.damage_laws:
+            s = self.scene
+            for law in self.damage_laws:
+                if law.pairs_once:  # the driver keeps these laws' state in a pair's lower copy
+                    copy_upward(law.first, law.last, s.offsets, s.upper, s.reverse, self.bond_state)
             arrays.update(damaging=self.damaging, bond_state=self.bond_state)
         e = self.energy
         attrs = {"time": self.time, "step": self.step_count, "hourglass": e.hourglass, "viscous": e.viscous,
@@ -389,6 +396,8 @@ class Simulation:
             rows_with(self.scene.n, self.scene.offsets, self.damaging, self.row_damaging)
             self.bond_state[:] = arrays["bond_state"]
         self.material_state[:] = arrays["material_state"]
+        # a particle without support keeps the sound speed of its last update
+        self.sound_speed[:n][self._rate_form] = self.material_state[self._rate_form, 4]
         self._contact_pairs = None
         self.time, self.step_count = float(attrs["time"]), int(attrs["step"])
         for key in ("hourglass", "viscous", "boundary_work"):
@@ -396,6 +405,8 @@ class Simulation:
         self.energy.damage = float(attrs.get("damage", 0.0))  # not in checkpoints written before it was booked
         self.update_correction()
         self.compute_forces()
+        if "force" in arrays:  # not in checkpoints written before it was kept
+            self.force[:] = arrays["force"]
         self._hourglass_power = self._power(self.hourglass_force)
         self._damage_power = self._power(self.withheld_force) if self.damage_laws else 0.0
         self.measure_energy()

@@ -73,7 +73,7 @@ def test_a_scene_without_damage_never_runs_the_damage_stage():
     with_laws = Simulation(_block(3, 4))
     for _ in range(5):
         with_laws.step(with_laws.stable_dt())
-    assert with_laws.stage_calls["damage"] == 6  # the forces of setup, then one per step
+    assert with_laws.stage_calls["damage"] == 5  # once a step, not for the forces of setup
 
 
 def test_contact_time_step_shrinks_with_the_most_crowded_particle():
@@ -266,5 +266,31 @@ def test_growing_each_pair_once_grows_both_bonds_as_each_would(scene):
     growing = (each.damage > 0) & (each.damage < 1)
     assert (each.damage >= 1.0).any() and growing.any(), "bonds must grow and fail"
     assert np.array_equal(once.damage, each.damage)
-    assert np.array_equal(once.bond_state, each.bond_state)
+    # with pairs_once the state lives in a pair's lower copy, and checkpoints write both
+    assert np.array_equal(once.checkpoint()[0]["bond_state"], each.bond_state)
     assert np.array_equal(once.x, each.x)
+
+
+def test_a_run_restored_while_bonds_grow_goes_on_as_the_one_not_stopped():
+    """The 1D flyer plate stopped at 3.3 us, with its spall bonds growing (the first
+    fails at 3.06 us), restored into a new simulation, and run on to 4 us, steps the
+    same as the run not stopped, to the bit. Restoring once grew every damaging bond
+    by the volume change from J = 1 (damage off by 0.30), rebuilt the pressure with
+    the step's viscous heat in it, and took the viscous force with the end-of-step
+    velocity (forces off by 5e6 N)."""
+    deck = deck_from(example("flyer_plate_1d.json"))
+    whole = Simulation(deck)
+    while whole.time < 3.3e-6:
+        whole.step(whole.stable_dt())
+    growing = (whole.damage > 0) & (whole.damage < 1)
+    assert growing.any() and (whole.damage >= 1).any(), "the checkpoint must fall while bonds grow"
+    arrays, attrs = whole.checkpoint()
+    restored = Simulation(deck)
+    restored.restore({k: v.copy() for k, v in arrays.items()}, dict(attrs))
+    assert np.array_equal(restored.force, whole.force) and np.array_equal(restored.sigma, whole.sigma)
+    for sim in (whole, restored):
+        while sim.time < 4e-6:
+            sim.step(sim.stable_dt())
+    assert restored.step_count == whole.step_count
+    for name in ("damage", "bond_state", "x", "v", "sigma", "material_state"):
+        assert np.array_equal(getattr(restored, name), getattr(whole, name)), name

@@ -196,6 +196,18 @@ def symmetrise(n, offsets, reverse, damage, failed):
                 failed[k] = True
 
 
+@jit  # at checkpoints only: a threaded build would cost more to compile than it saves
+def copy_upward(first, last, offsets, upper, reverse, values):
+    """Each pair's lower copy (row i, a bond to j > i) of a per-bond row of `values`
+    written into its other copy, for the rows first..last-1."""
+    for i in range(first, last):
+        for k in range(upper[i], offsets[i + 1]):
+            r = reverse[k]
+            if r >= 0:
+                for c in range(values.shape[1]):
+                    values[r, c] = values[k, c]
+
+
 @jit(parallel=True)
 def rows_with(n, offsets, flags, out):
     """out[i] = any flag in row i."""

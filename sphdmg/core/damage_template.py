@@ -44,8 +44,11 @@ def damage_bonds(first, last, p_init, needs_initiation, p_grow, needs_growth, sc
     round the two copies differently).
     `pairs_once`: the laws read no quantity seen from one end (core.damage.ONE_SIDED),
     so both copies of a bond would grow alike; row i then takes only its bonds to
-    j > i (from `upper[i]`) and copies the result into the bond's `reverse`. That
-    copy lies in row j below upper[j], which no other row writes."""
+    j > i (from `upper[i]`) and copies damage, flag and failure into the bond's
+    `reverse`, which lies in row j below upper[j], where no other row writes. The
+    law's state stays in the lower copy, the only one this driver then reads
+    (Simulation.checkpoint writes it to both): copied every step it cost a quarter
+    of the driver's time with every bond growing."""
     growth_only = needs_growth & ~needs_initiation
     count = 0
     for i in prange(first, last):
@@ -86,20 +89,22 @@ def damage_bonds(first, last, p_init, needs_initiation, p_grow, needs_growth, sc
                     break
                 damaging[k] = True
                 row_damaging[i] = True
+                if pairs_once and reverse[k] >= 0:
+                    damaging[reverse[k]] = True
                 needs = growth_only
             if not damaging[k]:
                 continue
             w = growth(q, p_grow, state[k], damage[k])
+            r = reverse[k] if pairs_once else -1
             if w > damage[k]:
                 damage[k] = min(w, 1.0)
+                if r >= 0:
+                    damage[r] = damage[k]
                 if damage[k] >= 1.0:
                     failed[k] = True
                     count += 1
-            if pairs_once and reverse[k] >= 0:
-                r = reverse[k]
-                damage[r], damaging[r], failed[r] = damage[k], damaging[k], failed[k]
-                for c in range(state.shape[1]):
-                    state[r, c] = state[k, c]
+                    if r >= 0:
+                        failed[r] = True
     return count
 
 

@@ -62,16 +62,9 @@ def eos_terms(J, prm):
     return rho_c2 * mu * (1.0 + (1.0 - 0.5 * g0) * mu - 0.5 * b * mu * mu) / (den * den), g0 + b * mu
 
 
-# Inlined into the deformation pass: called, the row views it takes cost as much as
-# its arithmetic (on the bench scene 2.7 ns a bond called, 2.2 inlined)
 @jit(inline=True)
-def update(F, Fdot, dt, prm, s, state, sigma_out, P_out, work):
-    """Advance particle stress over dt. `s` (3x3 deviator) is updated in place;
-    state = [plastic strain, internal energy E per ref volume, pressure, J of the
-    last update, sound speed]. Writes Cauchy sigma and first Piola-Kirchhoff P.
-    `work` is caller-owned (>= 2, 3, 3) scratch, so that a particle loop allocates nothing."""
-    Finv, l = work[0], work[1]
-    J = inv3(F, Finv)
+def _advance(J, Finv, Fdot, dt, prm, s, state, l):
+    """The deviator and the state over dt, J = det F."""
     matmul3(Fdot, Finv, l)
     G = prm[SHEAR]
     # D = sym l, W = skew l; s stays symmetric, and W s - s W = W s + (W s)^T
@@ -127,6 +120,25 @@ def update(F, Fdot, dt, prm, s, state, sigma_out, P_out, work):
     A2, B2 = eos_terms(J * (1.0 + h), prm)
     K = -((A2 + B2 * E) - p) / h
     state[4] = np.sqrt((max(K, 0.0) + 4.0 / 3.0 * G) * J / prm[RHO0])
+
+
+# Inlined into the deformation pass: called, the row views it takes cost as much as
+# its arithmetic (on the bench scene 2.7 ns a bond called, 2.2 inlined)
+@jit(inline=True)
+def update(F, Fdot, dt, prm, s, state, sigma_out, P_out, work):
+    """Advance particle stress over dt. `s` (3x3 deviator) is updated in place;
+    state = [plastic strain, internal energy E per ref volume, pressure, J of the
+    last update, sound speed]. Writes Cauchy sigma and first Piola-Kirchhoff P.
+    `work` is caller-owned (>= 2, 3, 3) scratch, so that a particle loop allocates nothing.
+
+    dt = 0 (setup, restore) advances nothing and rebuilds sigma and P from the state
+    as it is: the pressure is the one of the last update, before the step's viscous
+    heat, so a restored run's first forces are those of the run that wrote it."""
+    Finv = work[0]
+    J = inv3(F, Finv)
+    if dt > 0.0:
+        _advance(J, Finv, Fdot, dt, prm, s, state, work[1])
+    p = state[2]
     for a in range(3):
         for b in range(3):
             sigma_out[a, b] = s[a, b] - (p if a == b else 0.0)
@@ -135,4 +147,4 @@ def update(F, Fdot, dt, prm, s, state, sigma_out, P_out, work):
     for a in range(3):
         for b in range(3):
             P_out[a, b] *= J
-    return E
+    return state[1]
