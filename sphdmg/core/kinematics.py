@@ -101,7 +101,8 @@ def deformation_and_stress(x, v, X, volume, offsets, neighbours, damage, gradien
         Fr, Fdot, P, Fnew, material_work = work[0], work[1], work[2], work[3], work[4:]
         for i in range(chunk * CHUNK, min(n, (chunk + 1) * CHUNK)):
             # sum_j (x_j - x_i) (x) V_j grad W_ij, and the same with v for the rate
-            sum_velocities = need_rate and (rate_from_velocities[i] or dt <= 0.0)
+            # at dt 0 (setup, restore) the material update reads no rate
+            sum_velocities = need_rate and dt > 0.0 and rate_from_velocities[i]
             Fx = Fv = ZERO_3X3
             if sum_velocities:
                 for k in range(offsets[i], offsets[i + 1]):
@@ -128,7 +129,7 @@ def deformation_and_stress(x, v, X, volume, offsets, neighbours, damage, gradien
             for a in range(dim, 3):
                 Fnew[a, a] = 1.0
             Fi = F[i]
-            if need_rate and not sum_velocities:
+            if need_rate and dt > 0.0 and not sum_velocities:
                 inv_dt = 1.0 / dt
                 for a in range(3):
                     for b in range(3):
