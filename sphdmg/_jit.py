@@ -14,6 +14,7 @@ import os
 # step slows down 10-30 x. A user who wants spinning can still set it.
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
+import contextlib  # noqa: E402
 import hashlib  # noqa: E402
 import importlib.util  # noqa: E402
 import types  # noqa: E402
@@ -34,6 +35,20 @@ _serial_builds = False
 # them, and fused they run 1.4 x faster (the deformation gradient's bond loop: 8.1
 # against 5.9 ns a bond). It changes results at round-off only, and sees NaN as before.
 CONTRACT_ONLY = {"contract"}
+
+
+@contextlib.contextmanager
+def _superword_vectoriser():
+    """LLVM's SLP (superword) vectoriser on for what compiles inside. numba turns it
+    off by default since 0.57 (numba#8852, after miscompilations in older LLVMs) and
+    reads the switch each time it builds a pass pipeline, so it can be on for one
+    kernel's compilation only."""
+    before = numba.core.config.SLP_VECTORIZE
+    numba.core.config.SLP_VECTORIZE = 1
+    try:
+        yield
+    finally:
+        numba.core.config.SLP_VECTORIZE = before
 
 
 def use_serial_builds(on: bool):
@@ -61,7 +76,8 @@ class ThreadedKernel:
     takes once that helper branches (50-100 ns a bond); the parfor pipeline drops
     them. Keep the branches of a bond loop in the loop (core.damage_template)."""
 
-    def __init__(self, f, **options):
+    def __init__(self, f, superword=False, **options):
+        self.superword = superword
         self.threaded = numba.njit(parallel=True, **options)(f)
         # a copy under another name: numba's disk cache files a function under its
         # name and line, not under its parallel flag, and the builds would swap
@@ -73,7 +89,11 @@ class ThreadedKernel:
         self.__name__ = f.__name__
 
     def __call__(self, *args):
-        return (self.serial if _serial_builds else self.threaded)(*args)
+        build = self.serial if _serial_builds else self.threaded
+        if not self.superword:
+            return build(*args)
+        with _superword_vectoriser():  # compilation happens in the first call
+            return build(*args)
 
 
 def _source_digest() -> str:
@@ -124,17 +144,23 @@ def _guard_cache(dispatcher):
         pass
 
 
-def jit(fn=None, *, parallel: bool = False, cache: bool = True, inline: bool = False):
+def jit(fn=None, *, parallel: bool = False, cache: bool = True, inline: bool = False, superword: bool = False):
     """``cache=False`` for drivers that take a plugin's kernel as an argument: numba
     0.68 keys such specialisations by the kernel's address, so the disk cache never
     hits and its pickling can fail ("underlying object has vanished").
     ``inline=True`` for helpers with many array arguments called in a bond loop:
     LLVM leaves such calls in place, and passing the arrays costs more than the work.
-    ``parallel=True`` gives a ThreadedKernel, callable from Python only."""
+    ``parallel=True`` gives a ThreadedKernel, callable from Python only.
+    ``superword=True`` (ThreadedKernels only) compiles it with LLVM's SLP vectoriser,
+    which packs the x, y, z of a bond's arithmetic into vector instructions: the force
+    pass runs 10 % faster with it (11.1 against 10.0 ns a bond on the bench scene),
+    the deformation pass no faster. Where it splits a multiply from its add, a
+    fused pair rounds twice: the forces move by 3e-16 of the largest. Both builds of
+    a kernel get it, so they still agree to the bit (tests/test_threads.py)."""
 
     def wrap(f):
         options = dict(cache=cache, fastmath=CONTRACT_ONLY, error_model="numpy", inline="always" if inline else "never")
-        kernel = ThreadedKernel(f, **options) if parallel else numba.njit(**options)(f)
+        kernel = ThreadedKernel(f, superword, **options) if parallel else numba.njit(**options)(f)
         _guard_cache(kernel.serial if parallel else kernel)
         return kernel
 

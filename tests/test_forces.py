@@ -1,6 +1,8 @@
 """The force pass computes each pair once and adds it to both ends (core.forces);
 here it is checked against the per-row sums of eqs. 15 and 18, written out again in
-numpy, on a deformed, moving, partly damaged body with symmetry ghosts."""
+numpy, on a deformed, moving, partly damaged body with symmetry ghosts. The pass is
+compiled with LLVM's SLP vectoriser (sphdmg._jit, `superword`), which numba leaves
+off by default after miscompilations: this comparison is also the guard against one."""
 
 import numpy as np
 
@@ -85,6 +87,7 @@ def _row_sums(sim):
 
 
 def test_each_pair_once_gives_the_per_row_sums_of_every_force_part():
+    assert bond_forces.superword
     sim = _disturbed_bar()
     s = sim.scene
     assert s.n // s.slab_width >= 4, "the pass must run in several slabs of both parities"

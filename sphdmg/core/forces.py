@@ -21,7 +21,7 @@ from .._jit import jit
 from .kernel import norms, shape_and_slope
 
 
-@jit(parallel=True)
+@jit(parallel=True, superword=True)
 def bond_forces(x, v, X, volume, density, J, sound_speed, offsets, upper, neighbours, reverse, slab_width, damage,
                 gradient_weight, hourglass_weight, h, dim, n, M, F, supported, hourglass_modulus,
                 hourglass_coefficient, viscosity_linear, viscosity_quadratic, force, hourglass_force, viscous_heat,
