@@ -53,8 +53,7 @@ def _superword_vectoriser():
 
 def use_serial_builds(on: bool):
     """Whether ThreadedKernels run their serial builds from now on; a Simulation sets
-    it from its bond count. Both builds give the same numbers, so a process that
-    steps a small and a large scene in turn only runs one of them slower."""
+    it from its bond count, so a scene always runs the same build."""
     global _serial_builds
     _serial_builds = bool(on)
 
@@ -70,7 +69,8 @@ class ThreadedKernel:
     bond-step), so large scenes run it whatever the thread count, and small ones,
     whose run is mostly compile time, the serial build. Particle loops write only
     their own rows, or (the force pass) rows in an order no thread count changes, so
-    the two give the same numbers (tests/test_threads.py).
+    the threaded build gives the same numbers on any thread count, and the serial one
+    the same to round-off (tests/test_threads.py; `superword` below).
 
     numba's serial builds keep the reference counts of every array an inlined helper
     takes once that helper branches (50-100 ns a bond); the parfor pipeline drops

@@ -37,7 +37,7 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--restart", metavar="OUT.h5", help="go on from the checkpoint (last snapshot) of an earlier run")
     r.add_argument("--plot", action="store_true", help="also write a PNG of the gauge histories beside the output")
     r.add_argument("--threads", type=int,
-                   help="numba threads (default: all cores; one, and serial kernels, for scenes under 20 000 bonds)")
+                   help="numba threads (default: all cores); scenes under 20 000 bonds run serial kernels on one")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.add_argument("--profile", action="store_true", help="time each stage of the step and print the shares")
 

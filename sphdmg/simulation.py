@@ -488,8 +488,10 @@ def run(deck: Deck, output: str | Path | None = None, progress: bool = True, str
 
     With `restart`, the run goes on from the checkpoint of that result file (the
     last snapshot it wrote) and appends to it, or to a copy at `output`. `threads`
-    None means numba's setting, or one thread and the serial builds for a scene below
-    SERIAL_BELOW_BONDS; more than one thread always runs the threaded builds."""
+    None means numba's setting. A scene below SERIAL_BELOW_BONDS runs the serial
+    builds on one thread whatever `threads` says: it is faster so, and the builds
+    agree to round-off only (sphdmg._jit, `superword`), so the numbers of a scene
+    depend on the deck alone, never on the thread count."""
     import numba
 
     from .io.hdf5 import OutputWriter
@@ -498,13 +500,13 @@ def run(deck: Deck, output: str | Path | None = None, progress: bool = True, str
     started = wallclock.perf_counter()
     s = build_scene(deck)
     threads_before = numba.get_num_threads()
-    if threads is not None:
-        numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))
-    elif s.n_bonds < SERIAL_BELOW_BONDS:
+    if s.n_bonds < SERIAL_BELOW_BONDS:
         numba.set_num_threads(1)
+    elif threads is not None:
+        numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))
     threads_used = numba.get_num_threads()
     try:
-        sim = Simulation(deck, s, profile=profile, serial_builds=False if threads and threads > 1 else None)
+        sim = Simulation(deck, s, profile=profile)
     except BaseException:
         numba.set_num_threads(threads_before)
         raise

@@ -22,21 +22,31 @@ def _steps(serial_builds, threads, count=40):
 
 
 @pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="numba has one thread here")
-def test_serial_and_threaded_builds_step_alike():
-    serial, threaded = _steps(True, 1), _steps(False, 2)
-    broken, growing = (serial.damage >= 1.0).sum(), ((serial.damage > 0) & (serial.damage < 1)).sum()
+def test_the_threaded_builds_step_alike_on_one_thread_and_two():
+    one, two = _steps(False, 1), _steps(False, 2)
+    broken, growing = (one.damage >= 1.0).sum(), ((one.damage > 0) & (one.damage < 1)).sum()
     assert broken > 0 and growing > 0, "the scene must grow and break bonds to cover the damage stage"
-    assert (threaded.damage == serial.damage).all()
-    # the only sums whose order threads change are the energy tallies
+    for name in ("damage", "x", "v", "sigma"):
+        assert np.array_equal(getattr(one, name), getattr(two, name)), name
+
+
+def test_the_serial_builds_step_as_the_threaded_ones_to_round_off():
+    """The force pass is SLP-vectorised (sphdmg._jit, `superword`), and LLVM packs the
+    serial loop and the threaded one's outlined body differently: a multiply-add
+    fused in one is two roundings in the other."""
+    serial, threaded = _steps(True, 1), _steps(False, 1)
+    assert ((serial.damage >= 1.0) == (threaded.damage >= 1.0)).all()
+    assert np.abs(serial.damage - threaded.damage).max() < 1e-10
     assert np.allclose(threaded.x, serial.x, rtol=0, atol=1e-12 * np.abs(serial.x).max())
     assert np.allclose(threaded.v, serial.v, rtol=0, atol=1e-9 * np.abs(serial.v).max())
 
 
-def test_a_small_scene_runs_serial_builds_unless_more_threads_are_asked_for():
+def test_a_small_scene_runs_serial_builds_on_one_thread_whatever_was_asked():
     deck = deck_from(example("elastic_bar_impact_1d.json"), **{"bodies.flyer.spacing": 1e-3,
                                                                "bodies.target.spacing": 1e-3, "time.end": 1e-7})
-    run(deck, write=False, progress=False)
+    one = run(deck, write=False, progress=False)
     assert sphdmg._jit._serial_builds
     if numba.config.NUMBA_NUM_THREADS >= 2:
-        run(deck, write=False, progress=False, threads=2)
-        assert not sphdmg._jit._serial_builds
+        two = run(deck, write=False, progress=False, threads=2)
+        assert sphdmg._jit._serial_builds and two.summary["threads"] == 1
+        assert np.array_equal(one.state.x, two.state.x)
