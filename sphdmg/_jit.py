@@ -65,8 +65,9 @@ class ThreadedKernel:
     The serial build compiles in half the time, because numba outlines and compiles
     every prange loop on its own: the 1D flyer plate's cold start is 28 s with
     threaded builds, 13-14 s with serial ones. The threaded build is still the faster
-    code, even on one thread (the 24^3 bench scene: 46.4 against 50.0 ns a
-    bond-step), so large scenes run it whatever the thread count, and small ones,
+    code, even on one thread (the 24^3 bench scene: 15.9 against 17.3 ns a
+    bond-step, the serial deformation pass 6.2 against 4.6), so large scenes run it
+    whatever the thread count, and small ones,
     whose run is mostly compile time, the serial build. Particle loops write only
     their own rows, or (the force pass) rows in an order no thread count changes, so
     the threaded build gives the same numbers on any thread count, and the serial one
