@@ -11,7 +11,8 @@ Adding to the other end writes someone else's row, so threads take rows in slabs
 at least one bond span wide (setup.neighbours.pair_slabs): a slab writes only its
 own rows and the next slab's, and the even slabs run together, then the odd ones.
 Each row receives its sums in the same order on any number of threads. On the
-bench scene the pass takes 11.6 ns a bond on one core, against 22.6 over every row.
+bench scene the pass took 11.6 ns a bond on one core, against 22.6 over every row;
+with row i's terms in locals and the SLP vectoriser (sphdmg._jit) it takes 10.2.
 """
 
 import numpy as np
