@@ -69,16 +69,20 @@ def _add_outer(A, u0, u1, u2, g0, g1, g2):
 
 
 @jit(inline=True)
-def _weighted_gradient(X, volume, gradient_weight, i, j, k):
-    """V_j grad W_ij of bond k, in the reference configuration."""
-    s = volume[j] * gradient_weight[k]
-    return s * (X[j, 0] - X[i, 0]), s * (X[j, 1] - X[i, 1]), s * (X[j, 2] - X[i, 2])
-
-
-@jit(inline=True)
-def _add_difference_outer(A, y, i, j, g0, g1, g2):
-    """A + (y_j - y_i) (x) g."""
-    return _add_outer(A, y[j, 0] - y[i, 0], y[j, 1] - y[i, 1], y[j, 2] - y[i, 2], g0, g1, g2)
+def _bond_sums(x, v, X, volume, offsets, neighbours, damage, gradient_weight, i, with_rate):
+    """sum_j (x_j - x_i) (x) V_j grad W_ij over the intact bonds of row i, and the
+    same with v when `with_rate` (zero otherwise)."""
+    Fx = Fv = ZERO_3X3
+    for k in range(offsets[i], offsets[i + 1]):
+        if damage[k] >= 1.0:
+            continue
+        j = neighbours[k]
+        s = volume[j] * gradient_weight[k]
+        g0, g1, g2 = s * (X[j, 0] - X[i, 0]), s * (X[j, 1] - X[i, 1]), s * (X[j, 2] - X[i, 2])
+        Fx = _add_outer(Fx, x[j, 0] - x[i, 0], x[j, 1] - x[i, 1], x[j, 2] - x[i, 2], g0, g1, g2)
+        if with_rate:
+            Fv = _add_outer(Fv, v[j, 0] - v[i, 0], v[j, 1] - v[i, 1], v[j, 2] - v[i, 2], g0, g1, g2)
+    return Fx, Fv
 
 
 @jit(inline=True)
@@ -115,27 +119,14 @@ def deformation_and_stress(x, v, X, volume, offsets, neighbours, damage, gradien
         for i in range(chunk * CHUNK, min(n, (chunk + 1) * CHUNK)):
             # at dt 0 (setup, restore) the material update reads no rate
             sum_velocities = need_rate and dt > 0.0 and rate_from_velocities[i]
-            # sum_j (x_j - x_i) (x) V_j grad W_ij, and the same with v where the rate
-            # needs it: two loops, not one with the test inside, which LLVM keeps in
-            # the loop (the plain sum ran 6 % slower)
-            Fx = Fv = ZERO_3X3
+            # two inlined copies of one loop, each with `with_rate` fixed: one loop that
+            # tests it inside ran the plain sum 6 % slower
             if sum_velocities:
-                for k in range(offsets[i], offsets[i + 1]):
-                    if damage[k] >= 1.0:
-                        continue
-                    j = neighbours[k]
-                    g0, g1, g2 = _weighted_gradient(X, volume, gradient_weight, i, j, k)
-                    Fx = _add_difference_outer(Fx, x, i, j, g0, g1, g2)
-                    Fv = _add_difference_outer(Fv, v, i, j, g0, g1, g2)
+                Fx, Fv = _bond_sums(x, v, X, volume, offsets, neighbours, damage, gradient_weight, i, True)
                 _store(Fv, Fr)
                 matmul3_bt(Fr, Linv[i], Fdot)
             else:
-                for k in range(offsets[i], offsets[i + 1]):
-                    if damage[k] >= 1.0:
-                        continue
-                    j = neighbours[k]
-                    g0, g1, g2 = _weighted_gradient(X, volume, gradient_weight, i, j, k)
-                    Fx = _add_difference_outer(Fx, x, i, j, g0, g1, g2)
+                Fx, Fv = _bond_sums(x, v, X, volume, offsets, neighbours, damage, gradient_weight, i, False)
             rate_from_velocities[i] = False
             _store(Fx, Fr)
             matmul3_bt(Fr, Linv[i], Fnew)
