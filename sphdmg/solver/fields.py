@@ -1,0 +1,92 @@
+"""The fields of a run's state (sphdmg.state): the one list of what a step holds.
+
+Persistent fields are what a checkpoint keeps; everything else the run rebuilds
+after a restore (Simulation.restore). A field with a feature has no rows in a
+scene without it, which is how a scene skips what it does not need
+(docs/architecture.md §7.2).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..state import BONDS, PARTICLES, WITH_GHOSTS, Field, Sizes
+
+# features a scene may use
+DAMAGE = "damage"  # a body has damage laws
+MEASURES = "particle measures"  # a law reads the von Mises or largest principal stress
+SCREEN = "screen"  # a monotone criterion lets the damage stage skip rows
+AREA = "bond area"  # a law reads the interaction area
+
+
+def _material_state(state, scene):
+    from ..materials.base import SOUND_SPEED, VOLUME_RATIO
+
+    initial = np.zeros(state.material_state.shape)
+    initial[:, VOLUME_RATIO] = 1.0
+    initial[:, SOUND_SPEED] = scene.wave_speed[: scene.n]
+    return initial
+
+
+def _initial_velocity(state, scene):
+    v = np.zeros(state.v.shape)
+    v[: scene.n] = scene.velocity
+    return v
+
+
+FIELDS = (
+    # ------------------------------------------------------------ persistent
+    Field("x", WITH_GHOSTS, (3,), persistent=True, initial=lambda state, scene: scene.X, checkpoint_name="position",
+          doc="current position"),
+    Field("v", WITH_GHOSTS, (3,), persistent=True, initial=_initial_velocity, checkpoint_name="velocity"),
+    # kept: taken with the mid-step velocity, which viscosity reads, so a restore cannot rebuild it
+    Field("force", PARTICLES, (3,), persistent=True, since_version=1, doc="internal and contact force"),
+    Field("damage", BONDS, persistent=True, doc="bond damage, 1 = broken"),
+    Field("deviator", PARTICLES, (3, 3), persistent=True, doc="stress deviator of rate-form materials"),
+    Field("material_state", PARTICLES, ("material_state",), persistent=True, initial=_material_state,
+          doc="per-particle state of the material model (columns: materials.plastic_hydro)"),
+    Field("damaging", BONDS, dtype=np.bool_, persistent=True, feature=DAMAGE, doc="bond past initiation"),
+    Field("bond_state", BONDS, ("bond_state",), persistent=True, feature=DAMAGE, doc="damage laws' state per bond"),
+    # ------------------------------------------------------------ derived
+    Field("Linv", WITH_GHOSTS, (3, 3), doc="inverse of the reference correction L"),
+    Field("supported", WITH_GHOSTS, dtype=np.bool_, doc="L is well conditioned: F is defined"),
+    Field("F", WITH_GHOSTS, (3, 3), initial=lambda state, scene: np.eye(3), doc="deformation gradient"),
+    Field("J", WITH_GHOSTS, initial=1.0, doc="det F"),
+    Field("M", WITH_GHOSTS, (3, 3), doc="P L^-1, what the force pass reads"),
+    # ghosts' rows are mirrored only when damage laws read them
+    Field("sigma", WITH_GHOSTS, (3, 3), doc="Cauchy stress"),
+    Field("stored_energy", PARTICLES, doc="elastic strain or internal energy per reference volume"),
+    Field("sound_speed", WITH_GHOSTS, initial=lambda state, scene: scene.wave_speed),
+    # rows whose last F rests on other bonds or another L^-1 than the next will (core.kinematics:
+    # the others take their rate from the change of F)
+    Field("rate_from_velocities", PARTICLES, dtype=np.bool_, initial=True),
+    Field("hourglass_force", PARTICLES, (3,)),
+    Field("viscous_heat", PARTICLES),
+    Field("contact_energy", WITH_GHOSTS),
+    Field("touching", WITH_GHOSTS, dtype=np.int64, doc="contacts each particle pressed in the last force pass"),
+    Field("row_damaging", PARTICLES, dtype=np.bool_, feature=DAMAGE, doc="rows with a damaging bond, never screened"),
+    Field("failed", BONDS, dtype=np.bool_, feature=DAMAGE, doc="bonds that reached damage 1 in this stage"),
+    Field("J_before", WITH_GHOSTS, initial=1.0, feature=DAMAGE, doc="J before this step's deformation pass"),
+    Field("withheld_force", PARTICLES, (3,), feature=DAMAGE, doc="the force damage took off the bonds"),
+    Field("von_mises", WITH_GHOSTS, feature=MEASURES),
+    Field("max_principal", WITH_GHOSTS, feature=MEASURES),
+    Field("tension", WITH_GHOSTS, feature=SCREEN, doc="bound of any bond's traction at the particle"),
+    # float32 is ample for an area and halves the array (memory per particle, docs/architecture.md §7.3)
+    Field("bond_area", BONDS, dtype=np.float32, feature=AREA),
+)
+
+
+def sizes_for(scene, damage_laws) -> Sizes:
+    features = set()
+    if damage_laws:
+        features.add(DAMAGE)
+        if any(law.needs("von_mises") or law.needs("max_principal") for law in damage_laws):
+            features.add(MEASURES)
+        if any(law.screened for law in damage_laws):
+            features.add(SCREEN)
+        if any(law.needs("area") for law in damage_laws):
+            features.add(AREA)
+    from ..materials.base import N_STATE
+
+    widths = {"bond_state": max([1] + [law.state_size for law in damage_laws]), "material_state": N_STATE}
+    return Sizes(scene.n, scene.n_total, scene.n_bonds, frozenset(features), widths)

@@ -1,0 +1,285 @@
+"""The stages of a step, one class each, in the order the step runs them
+(docs/architecture.md §2.6):
+
+    Integration.kick, constraints, drift         (velocity Verlet, first half)
+    Ghosts.kinematics                            symmetry ghosts take their images' x, v
+    DeformationAndStress                         F, J, stress, P L^-1 of every real particle
+    Ghosts.deformation                           ... and the ghosts' copies
+    DamageStage                                  initiation, growth, visibility, bond set
+    BondForces                                   interaction-area forces, hourglass, viscosity
+    Contact                                      penalty contact between bodies and fragments
+    Integration.deposit_heat, kick, constraints  (second half)
+
+Each is built once from the scene, the state and the backend, keeps the kernel
+builds it calls, and names the state fields it reads and writes; the kernels of
+a particle loop write row i only, except the pair-once force pass (core.forces).
+No stage reads the deck: what it needs of it is in setup.parameters.RunParameters.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..core.contact import SKIN, contact_pairs
+from ..core.damage import lattice_area_scale
+from ..core.kinematics import MODEL_PLASTIC_HYDRO
+from ..materials.base import SOUND_SPEED
+
+
+class Ghosts:
+    """The symmetry planes' mirror ghosts take what their real images hold: the one
+    place ghost rows are written, as a distributed backend's halo exchange would be."""
+
+    def __init__(self, scene, state, backend):
+        self.active = len(scene.ghost_source) > 0
+        self.scene, self.state = scene, state
+        self._mirror_kinematics, self._mirror_tensor = backend.mirror_kinematics, backend.mirror_tensor
+
+    def kinematics(self):
+        """x, v of the ghosts from their images."""
+        s = self.scene
+        self._mirror_kinematics(self.state.x, self.state.v, s.n, s.ghost_source, s.ghost_R, s.ghost_t)
+
+    def correction(self):
+        s, st = self.scene, self.state
+        self._mirror_tensor(st.Linv, s.n, s.ghost_source, s.ghost_R)
+        st.supported[s.n:] = st.supported[s.ghost_source]
+
+    def deformation(self):
+        """What the force pass reads of a ghost neighbour: F, P L^-1, J, sound speed."""
+        s, st = self.scene, self.state
+        self._mirror_tensor(st.F, s.n, s.ghost_source, s.ghost_R)
+        self._mirror_tensor(st.M, s.n, s.ghost_source, s.ghost_R)
+        st.J[s.n:] = st.J[s.ghost_source]
+        st.sound_speed[s.n:] = st.sound_speed[s.ghost_source]
+
+    def stress(self):
+        """sigma, for damage laws that read a ghost neighbour's stress."""
+        s = self.scene
+        self._mirror_tensor(self.state.sigma, s.n, s.ghost_source, s.ghost_R)
+
+
+class Correction:
+    """L^-1 and support from the intact bonds (writes Linv, supported, bond_area and
+    flags rate_from_velocities for the rows it redid)."""
+
+    def __init__(self, scene, state, backend, ghosts: Ghosts, h_factor: float):
+        self.scene, self.state, self.ghosts = scene, state, ghosts
+        self._correction, self._bond_areas = backend.correction, backend.bond_areas
+        self._area_scale = lattice_area_scale(scene.dim, h_factor)
+
+    def run(self, rows: np.ndarray | None = None):
+        """For the particles in `rows` (default: all)."""
+        s, st = self.scene, self.state
+        rows = np.ones(s.n, np.bool_) if rows is None else rows
+        self._correction(s.X, s.volume, s.offsets, s.neighbours, st.damage, s.gradient_weight, s.dim, s.n, st.Linv,
+                         st.supported, rows)
+        st.rate_from_velocities |= rows
+        if self.ghosts.active:
+            self.ghosts.correction()
+        if st.has("bond_area"):
+            changed = np.concatenate([rows, rows[s.ghost_source]])
+            self._bond_areas(s.X, s.volume, s.offsets, s.neighbours, s.gradient_weight, self._area_scale, st.Linv,
+                             changed, st.bond_area)
+
+
+class DeformationAndStress:
+    """F, J, the Cauchy stress, M = P L^-1 and the stored energy of every real particle;
+    rate-form materials advance their state over dt (core.kinematics)."""
+
+    def __init__(self, scene, state, backend):
+        self.scene, self.state = scene, state
+        self._kernel = backend.deformation_and_stress
+        self.rate_form = scene.model[scene.material[: scene.n]] == MODEL_PLASTIC_HYDRO
+        self.need_rate = bool(self.rate_form.any())
+
+    def run(self, dt: float):
+        s, st = self.scene, self.state
+        self._kernel(st.x, st.v, s.X, s.volume, s.offsets, s.neighbours, st.damage, s.gradient_weight, s.dim, s.n, dt,
+                     st.Linv, st.supported, s.material, s.model, s.stiffness, s.params, s.axes,
+                     st.rate_from_velocities, st.F, st.J, st.M, st.sigma, st.deviator, st.material_state,
+                     st.stored_energy, st.sound_speed, self.need_rate)
+
+    def sound_speed_from_state(self):
+        """After a restore: a particle without support keeps the sound speed of its last update."""
+        st = self.state
+        st.sound_speed[: self.scene.n][self.rate_form] = st.material_state[self.rate_form, SOUND_SPEED]
+
+
+class Contact:
+    """Penalty forces between particles of bodies that may touch (adds to force; writes
+    contact_energy, touching). The pair list is a Verlet list with a skin of half the
+    contact distance, searched again once a candidate has moved half the skin or the
+    bond set has changed."""
+
+    def __init__(self, scene, state, backend):
+        self.scene, self.state = scene, state
+        self.active = len(scene.contact_candidates) > 0
+        self.skin = SKIN * float(np.max(scene.contact_distance)) if self.active else 0.0
+        self.pairs: tuple[np.ndarray, np.ndarray] | None = None  # searched again when None
+        self.anchor = np.zeros((len(scene.contact_candidates), 3))  # where the candidates were then
+        self._scan_pairs, self._largest_move = backend.scan_pairs, backend.largest_move
+        self._contact_forces = backend.contact_forces
+
+    def invalidate(self):
+        self.pairs = None
+
+    def run(self):
+        s, st = self.scene, self.state
+        candidates = s.contact_candidates
+        if self.pairs is None or self._largest_move(st.x, self.anchor, candidates) > 0.5 * self.skin:
+            self.pairs = contact_pairs(self._scan_pairs, st.x, s.body, candidates, s.n, s.dim, s.contact_allowed,
+                                       s.contact_distance, self.skin, s.offsets, s.neighbours, st.damage)
+            self.anchor[:] = st.x[candidates]
+        self._contact_forces(st.x, s.body, candidates, s.n, s.contact_distance, s.contact_stiffness, *self.pairs,
+                             st.force, st.contact_energy, st.touching)
+
+
+class BondForces:
+    """Internal force of every real particle (writes force, hourglass_force, viscous_heat,
+    withheld_force)."""
+
+    def __init__(self, scene, state, backend, params, pair_reverse: np.ndarray):
+        self.scene, self.state = scene, state
+        self._kernel = backend.bond_forces
+        self.hourglass_coefficient = params.hourglass_coefficient
+        self.viscosity = (params.viscosity_linear, params.viscosity_quadratic)
+        # the force pass reads the other copy of a bond only where it can differ (core.damage.ONE_SIDED)
+        self.pair_reverse = pair_reverse
+
+    def run(self):
+        s, st = self.scene, self.state
+        self._kernel(st.x, st.v, s.X, s.volume, s.density, st.J, st.sound_speed, s.offsets, s.upper, s.neighbours,
+                     self.pair_reverse, s.slab_width, st.damage, s.gradient_weight, s.hourglass_weight, s.h, s.dim,
+                     s.n, st.M, st.F, st.supported, s.hourglass_modulus, self.hourglass_coefficient, *self.viscosity,
+                     st.force, st.hourglass_force, st.viscous_heat, st.withheld_force)
+
+
+class DamageStage:
+    """Between the stress update and the forces (docs/architecture.md §4): bonds that fail
+    now act in this step's forces; F and L see them from the next step on. Writes
+    damage, damaging, row_damaging, bond_state, failed and the particle measures; a
+    failure changes the bond set (Correction, Contact)."""
+
+    def __init__(self, scene, state, backend, laws, ghosts: Ghosts, correction: Correction, contact: Contact):
+        self.scene, self.state, self.laws = scene, state, laws
+        self.ghosts, self.correction, self.contact = ghosts, correction, contact
+        self.calls = 0
+        self.first_failure: float | None = None  # time the first bond reached damage 1
+        self._damage_bonds = [backend.build(law.driver.damage_bonds) for law in laws]
+        self._visibility_bonds = [backend.build(law.driver.visibility_bonds) for law in laws]
+        b = backend
+        self._particle_measures, self._tension_bounds = b.particle_measures, b.tension_bounds
+        self._symmetrise, self._rows_with, self._detach = b.symmetrise, b.rows_with, b.detach
+        self._copy_upward = b.copy_upward
+
+    def compile_first_crack(self):
+        """Compile what the first crack runs now, on empty ranges, so that neither the
+        step's profile nor the progress estimate stalls there."""
+        s, st = self.scene, self.state
+        for law, visibility_bonds in zip(self.laws, self._visibility_bonds):
+            if law.rule is not None:
+                visibility_bonds(law.first, law.first, law.rule_params, s.X, s.offsets, s.neighbours, st.damage,
+                                 st.failed)
+        self._symmetrise(0, s.offsets, s.reverse, st.damage, st.failed)
+        self._rows_with(0, s.offsets, st.failed, np.zeros(s.n, np.bool_))
+        self._detach(0, s.offsets, s.neighbours, np.zeros(s.n, np.bool_), st.damage, st.failed)
+
+    def run(self, dt: float):
+        s, st = self.scene, self.state
+        self.calls += 1
+        if self.ghosts.active:
+            self.ghosts.stress()
+        if st.has("von_mises"):
+            self._particle_measures(st.sigma, s.n_total, st.von_mises, st.max_principal)
+        volume_change = s.volume * (st.J - st.J_before)
+        tension_max = von_mises_max = 0.0
+        if st.has("tension"):
+            self._tension_bounds(st.sigma, s.n_total, st.tension)
+            tension_max = float(st.tension.max())
+            von_mises_max = float(st.von_mises.max(initial=0.0))
+        failures = 0
+        for law, damage_bonds in zip(self.laws, self._damage_bonds):
+            failures += damage_bonds(
+                law.first, law.last, law.criterion_params, law.needs_initiation, law.growth_params, law.needs_growth,
+                law.screened, st.tension, tension_max, von_mises_max, law.pairs_once, s.upper, s.reverse, st.x,
+                s.X, s.offsets, s.neighbours, st.sigma, s.axes, st.von_mises, st.max_principal, volume_change,
+                st.bond_area, dt, st.damage, st.damaging, st.row_damaging, st.bond_state, st.failed)
+        if not failures:
+            return
+        if self.first_failure is None:
+            self.first_failure = st.time + dt  # the stage runs for the end of the step being taken
+        # both ends of a bond must see it fail before the rules run, and see what they broke after
+        self._symmetrise(s.n, s.offsets, s.reverse, st.damage, st.failed)
+        for law, visibility_bonds in zip(self.laws, self._visibility_bonds):
+            if law.rule is not None:
+                visibility_bonds(law.first, law.last, law.rule_params, s.X, s.offsets, s.neighbours, st.damage,
+                                 st.failed)
+        self._symmetrise(s.n, s.offsets, s.reverse, st.damage, st.failed)
+        self.update_bond_set()
+
+    def update_bond_set(self):
+        """L^-1 and support for the particles with bonds marked in `failed`. A particle
+        that loses its support is debris: it leaves every bond it still has, and
+        meets its old neighbours through contact; that can take others' support in
+        turn, so this repeats until no particle loses it. Left bonded, debris hung on
+        neighbours whose L^-1 is large, at frequencies the time step does not resolve,
+        and the rubble of the 3D flyer-plate column gained energy until the run blew up
+        (docs/decisions.md)."""
+        s, st = self.scene, self.state
+        changed = np.zeros(s.n, np.bool_)
+        self.contact.invalidate()  # the particles of a failed bond may touch now
+        while True:
+            self._rows_with(s.n, s.offsets, st.failed, changed)
+            st.failed[:] = False
+            supported_before = st.supported.copy()
+            self.correction.run(changed)
+            lost = supported_before & ~st.supported
+            if not lost.any() or not self._detach(s.n, s.offsets, s.neighbours, lost, st.damage, st.failed):
+                return
+
+    def prepare_checkpoint(self):
+        """The drivers keep the state of laws that grow each pair once in the pair's lower
+        copy; a checkpoint holds both copies."""
+        s, st = self.scene, self.state
+        for law in self.laws:
+            if law.pairs_once:
+                self._copy_upward(law.first, law.last, s.offsets, s.upper, s.reverse, st.bond_state)
+
+    def restore(self):
+        """The rows with a damaging bond, from the restored bonds."""
+        s, st = self.scene, self.state
+        self._rows_with(s.n, s.offsets, st.damaging, st.row_damaging)
+
+
+class Integration:
+    """Velocity Verlet's particle updates and the velocity constraints (writes v, x,
+    material_state's internal energy)."""
+
+    def __init__(self, scene, state, backend, rate_form: np.ndarray):
+        self.scene, self.state, self.rate_form = scene, state, rate_form
+        self._kick, self._drift, self._power = backend.kick, backend.drift, backend.power
+        self._deposit_heat, self._impose_velocity = backend.deposit_heat, backend.impose_velocity
+        self.constrained = len(scene.constraint_index) > 0
+
+    def kick(self, half_dt: float):
+        s = self.scene
+        self._kick(self.state.v, self.state.force, s.mass, half_dt, s.n)
+
+    def drift(self, dt: float):
+        self._drift(self.state.x, self.state.v, dt, self.scene.n)
+
+    def constraints(self) -> float:
+        """Imposes the constrained velocities; returns the work they did."""
+        if not self.constrained:
+            return 0.0
+        s = self.scene
+        return self._impose_velocity(self.state.v, s.mass, s.constraint_index, s.constraint_mask, s.constraint_value)
+
+    def deposit_heat(self, dt: float) -> float:
+        """Viscous heat: internal energy of rate-form materials; returns what elastic ones lose."""
+        s, st = self.scene, self.state
+        return self._deposit_heat(st.viscous_heat, dt, self.rate_form, s.volume, st.material_state, s.n)
+
+    def power(self, f: np.ndarray) -> float:
+        return self._power(f, self.state.v, self.scene.n)
