@@ -29,8 +29,6 @@ import numba  # noqa: E402
 # the run, so such scenes run the serial builds (ThreadedKernel).
 SERIAL_BELOW_BONDS = 20_000
 
-_serial_builds = False
-
 # a * b + c as one fused multiply-add, rounded once: the bond loops are chains of
 # them, and fused they run 1.4 x faster (the deformation gradient's bond loop: 8.1
 # against 5.9 ns a bond). It changes results at round-off only, and sees NaN as before.
@@ -51,13 +49,6 @@ def _superword_vectoriser():
         numba.core.config.SLP_VECTORIZE = before
 
 
-def use_serial_builds(on: bool):
-    """Whether ThreadedKernels run their serial builds from now on; a Simulation sets
-    it from its bond count, so a scene always runs the same build."""
-    global _serial_builds
-    _serial_builds = bool(on)
-
-
 class ThreadedKernel:
     """A prange kernel built twice, threaded and serial, each compiled on its first
     call, so a run pays for the one it uses.
@@ -75,7 +66,11 @@ class ThreadedKernel:
 
     numba's serial builds keep the reference counts of every array an inlined helper
     takes once that helper branches (50-100 ns a bond); the parfor pipeline drops
-    them. Keep the branches of a bond loop in the loop (core.damage_template)."""
+    them. Keep the branches of a bond loop in the loop (core.damage_template).
+
+    Which build a run calls is the run's choice, made once (solver.backend.Backend
+    holds the builds it chose); called directly, as tests and setup do, a
+    ThreadedKernel runs its serial build."""
 
     def __init__(self, f, superword=False, **options):
         self.superword = superword
@@ -89,12 +84,27 @@ class ThreadedKernel:
         self.__doc__ = f.__doc__
         self.__name__ = f.__name__
 
-    def __call__(self, *args):
-        build = self.serial if _serial_builds else self.threaded
+    def build(self, serial: bool):
+        """The serial or the threaded build, as a callable."""
+        build = self.serial if serial else self.threaded
         if not self.superword:
-            return build(*args)
-        with _superword_vectoriser():  # compilation happens in the first call
-            return build(*args)
+            return build
+        return _Superword(build)
+
+    def __call__(self, *args):
+        return self.build(serial=True)(*args)
+
+
+class _Superword:
+    """A build compiled with the SLP vectoriser on: numba compiles on the first call
+    for each new argument types, so every call must switch it on."""
+
+    def __init__(self, build):
+        self.build = build
+
+    def __call__(self, *args):
+        with _superword_vectoriser():
+            return self.build(*args)
 
 
 def _source_digest() -> str:

@@ -45,14 +45,14 @@ def test_run_that_blows_up_exits_1_naming_step_and_particle(tmp_path, monkeypatc
     """No stable deck blows up on purpose (the time step guards every spring), so a
     NaN is planted in particle 7 at step 20 and the command must report it."""
     from sphdmg import cli
-    from sphdmg.simulation import Simulation
+    from sphdmg.solver import Simulation
 
     step = Simulation.step
 
     def poisoned(self, dt):
         step(self, dt)
         if self.step_count == 20:
-            self.v[7, 0] = np.nan
+            self.state.v[7, 0] = np.nan
 
     monkeypatch.setattr(Simulation, "step", poisoned)
     out = tmp_path / "bad.h5"
@@ -125,3 +125,18 @@ def test_plot_overlays_runs_and_checks_its_labels(tmp_path):
     r = sphdmg("plot", *runs, "--gauge", "tip")
     assert r.returncode == 2
     assert r.stderr.startswith("error: --gauge: no gauge 'tip' recording 'stress_xx' in ")
+
+
+def test_a_checkpoint_of_a_later_format_is_refused_with_exit_2(tmp_path):
+    from sphdmg.state import FORMAT_VERSION
+
+    deck, out = str(EXAMPLES / "elastic_bar_impact_1d.json"), tmp_path / "later.h5"
+    assert sphdmg("run", deck, "-o", str(out), "--set", "time.end=0.2 us", "--quiet").returncode == 0
+    with h5py.File(out, "a") as f:
+        assert f["checkpoint"].attrs["format_version"] == FORMAT_VERSION
+        f["checkpoint"].attrs["format_version"] = FORMAT_VERSION + 1
+    r = sphdmg("run", deck, "--restart", str(out), "--set", "time.end=0.4 us", "--quiet")
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    assert r.stderr.strip() == (f"error: --restart {out}: its checkpoint has format version {FORMAT_VERSION + 1}, "
+                                f"and this sphdmg reads versions up to {FORMAT_VERSION}: restart it with the sphdmg "
+                                f"that wrote it, or a newer one")

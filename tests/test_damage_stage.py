@@ -10,7 +10,11 @@ from conftest import cracking_block, deck_from, example
 from sphdmg.core.damage import lattice_area_scale, tension_bounds
 from sphdmg.core.drivers import drivers
 from sphdmg.hookspecs import Q, jit
-from sphdmg.simulation import Simulation
+from sphdmg.io.hdf5 import OutputWriter, load_checkpoint
+from sphdmg.setup.laws import compile_damage
+from sphdmg.setup.scene import build_scene
+from sphdmg.solver import Simulation
+from sphdmg.state import FORMAT_VERSION
 
 
 def _block(dim, cells, damage=True, spacing=1e-4, **extra):
@@ -35,7 +39,7 @@ def _axis_bond_opening_length(dim):
     for k in range(s.offsets[centre], s.offsets[centre + 1]):
         d = s.X[s.neighbours[k]] - s.X[centre]
         if abs(d[0] - 1e-4) < 1e-9 and np.linalg.norm(d[1:]) < 1e-9:
-            return s.volume[centre] / sim.bond_area[k]
+            return s.volume[centre] / sim.state.bond_area[k]
     raise AssertionError("no axis bond")
 
 
@@ -58,32 +62,32 @@ def test_a_particle_without_support_is_not_pulled_by_hourglass_springs():
     use it, or the springs would pull its neighbours onto it."""
     sim = Simulation(_block(3, 6, damage=False))
     lost = 40
-    sim.supported[lost] = False
-    sim.Linv[lost] = 0.0
+    sim.state.supported[lost] = False
+    sim.state.Linv[lost] = 0.0
     sim.compute_forces()
-    scale = np.abs(sim.force).max() + 1e-30
-    assert np.abs(sim.hourglass_force).max() <= 1e-12 * max(scale, 1.0)
+    scale = np.abs(sim.state.force).max() + 1e-30
+    assert np.abs(sim.state.hourglass_force).max() <= 1e-12 * max(scale, 1.0)
 
 
 def test_a_scene_without_damage_never_runs_the_damage_stage():
     sim = Simulation(_block(3, 4, damage=False))
     for _ in range(5):
         sim.step(sim.stable_dt())
-    assert sim.stage_calls["damage"] == 0
+    assert sim.damage_stage.calls == 0
     with_laws = Simulation(_block(3, 4))
     for _ in range(5):
         with_laws.step(with_laws.stable_dt())
-    assert with_laws.stage_calls["damage"] == 5  # once a step, not for the forces of setup
+    assert with_laws.damage_stage.calls == 5  # once a step, not for the forces of setup
 
 
 def test_contact_time_step_shrinks_with_the_most_crowded_particle():
     """Rubble can press one particle from all sides: the contact springs' stability
     limit falls as 1/sqrt(contacts) once a particle has more than a flat face gives."""
     sim = Simulation(_block(3, 4))  # damage laws: the block touches its own fragments
-    sim._hourglass_limit = np.inf  # look at the contact bound alone
-    face = sim.spring_dt()
-    sim.touching[0] = 16  # four times the 4 contacts of a particle on a flat face
-    assert sim.spring_dt() == pytest.approx(face / 2, rel=1e-12)
+    sim.timestep.hourglass_limit = np.inf  # look at the contact bound alone
+    face = sim.timestep.spring_dt(sim.state.touching)
+    sim.state.touching[0] = 16  # four times the 4 contacts of a particle on a flat face
+    assert sim.timestep.spring_dt(sim.state.touching) == pytest.approx(face / 2, rel=1e-12)
 
 
 def test_a_particle_that_loses_its_support_leaves_all_its_bonds():
@@ -95,15 +99,15 @@ def test_a_particle_that_loses_its_support_leaves_all_its_bonds():
     row = np.arange(s.offsets[p], s.offsets[p + 1])
     cut = row[: int(0.95 * len(row))]  # fewer than 10 % of its bonds left: no support
     for k in (*cut, *s.reverse[cut]):
-        sim.damage[k] = 1.0
-        sim.failed[k] = True
-    sim.update_bond_set()
-    assert not sim.supported[p]
-    assert np.all(sim.damage[row] == 1.0) and np.all(sim.damage[s.reverse[row]] == 1.0)
-    assert sim.supported[: s.n].sum() == s.n - 1
+        sim.state.damage[k] = 1.0
+        sim.state.failed[k] = True
+    sim.damage_stage.update_bond_set()
+    assert not sim.state.supported[p]
+    assert np.all(sim.state.damage[row] == 1.0) and np.all(sim.state.damage[s.reverse[row]] == 1.0)
+    assert sim.state.supported[: s.n].sum() == s.n - 1
     others = np.ones(s.n_bonds, bool)
     others[row] = others[s.reverse[row]] = False
-    assert np.all(sim.damage[others] == 0.0)
+    assert np.all(sim.state.damage[others] == 0.0)
 
 
 def test_the_work_damaged_bonds_withhold_is_booked_as_damage_energy():
@@ -113,10 +117,10 @@ def test_the_work_damaged_bonds_withhold_is_booked_as_damage_energy():
     s = sim.scene
     centre = s.X[: s.n, 0] - 1e-3
     for i in np.where(np.abs(centre) < 2.5e-4)[0]:
-        sim.damage[s.offsets[i]: s.offsets[i + 1]] = 0.5
-    sim.v[: s.n, 0] = 20.0 * centre / 1e-3  # stretched from the centre out
+        sim.state.damage[s.offsets[i]: s.offsets[i + 1]] = 0.5
+    sim.state.v[: s.n, 0] = 20.0 * centre / 1e-3  # stretched from the centre out
     sim.compute_forces()
-    sim._damage_power = sim._power(sim.withheld_force)
+    sim.damage_work.last = sim.integration.power(sim.state.withheld_force)
     start = sim.measure_energy().total
     for _ in range(200):
         sim.step(sim.stable_dt())
@@ -132,10 +136,10 @@ def test_two_particles_pressed_onto_one_point_give_finite_forces():
     sim = Simulation(_block(3, 4, viscosity={"linear": 0.5, "quadratic": 1.0}))
     s = sim.scene
     j = s.neighbours[s.offsets[0]]
-    sim.x[j] = sim.x[0]
-    sim.v[0, 0] = 10.0
+    sim.state.x[j] = sim.state.x[0]
+    sim.state.v[0, 0] = 10.0
     sim.compute_forces()
-    assert np.isfinite(sim.force).all()
+    assert np.isfinite(sim.state.force).all()
 
 
 def test_both_directions_of_a_bond_grow_the_same_damage():
@@ -156,11 +160,11 @@ def test_both_directions_of_a_bond_grow_the_same_damage():
     for _ in range(20):
         sim.step(sim.stable_dt())
     s = sim.scene
-    partial = (sim.damage > 0.0) & (sim.damage < 1.0)
+    partial = (sim.state.damage > 0.0) & (sim.state.damage < 1.0)
     assert partial.sum() > 1000
-    assert np.array_equal(sim.damage, sim.damage[s.reverse])
-    momentum = (s.mass[:, None] * sim.v[: s.n]).sum(axis=0)
-    assert np.abs(momentum).max() < 1e-12 * np.abs(s.mass[:, None] * sim.v[: s.n]).sum()
+    assert np.array_equal(sim.state.damage, sim.state.damage[s.reverse])
+    momentum = (s.mass[:, None] * sim.state.v[: s.n]).sum(axis=0)
+    assert np.abs(momentum).max() < 1e-12 * np.abs(s.mass[:, None] * sim.state.v[: s.n]).sum()
 
 
 def test_a_plane_is_cut_once_every_bond_across_it_has_failed():
@@ -174,11 +178,11 @@ def test_a_plane_is_cut_once_every_bond_across_it_has_failed():
     planes = np.arange(1, 10) * 1e-4
     crossing = crossing_bonds(sim.scene, "block", 2, planes)
     middle = 4  # the plane at z = 5e-4
-    assert len(cut_planes(sim.damage, crossing)) == 0
-    sim.damage[crossing[middle][:-1]] = 1.0
-    assert len(cut_planes(sim.damage, crossing)) == 0
-    sim.damage[crossing[middle]] = 1.0
-    assert cut_planes(sim.damage, crossing).tolist() == [middle]
+    assert len(cut_planes(sim.state.damage, crossing)) == 0
+    sim.state.damage[crossing[middle][:-1]] = 1.0
+    assert len(cut_planes(sim.state.damage, crossing)) == 0
+    sim.state.damage[crossing[middle]] = 1.0
+    assert cut_planes(sim.state.damage, crossing).tolist() == [middle]
 
 
 def test_tension_bounds_are_never_below_the_largest_principal_stress():
@@ -203,13 +207,15 @@ def counting_traction_index(q, params):
 def _with_and_without_screen(deck, end, count_calls):
     runs, calls = [], []
     for screened in (True, False):
-        sim = Simulation(deck)
-        assert all(law.screened for law in sim.damage_laws)
-        for law in sim.damage_laws:
+        scene = build_scene(deck)
+        laws = compile_damage(deck, scene)
+        assert all(law.screened for law in laws)
+        for law in laws:
             law.screened = screened
             if count_calls:
                 law.driver = drivers(counting_traction_index, law.growth, law.rule)
                 law.criterion_params = np.array([law.criterion_params[0], 0.0])
+        sim = Simulation(deck, scene, damage_laws=laws)
         while sim.time < end:
             sim.step(sim.stable_dt())
         runs.append(sim)
@@ -230,10 +236,10 @@ def test_skipping_rows_that_cannot_initiate_changes_nothing(scene):
         deck, end = cracking_block(), 2e-7
     # the 1D bar runs the serial builds, where the criterion can count its calls
     (screened, full), (calls_screened, calls_full) = _with_and_without_screen(deck, end, scene == "flyer plate 1D")
-    assert (full.damage >= 1.0).sum() > 0, "the run must break bonds"
-    assert np.array_equal(screened.damage, full.damage)
-    assert np.array_equal(screened.damaging, full.damaging)
-    assert np.array_equal(screened.x, full.x)
+    assert (full.state.damage >= 1.0).sum() > 0, "the run must break bonds"
+    assert np.array_equal(screened.state.damage, full.state.damage)
+    assert np.array_equal(screened.state.damaging, full.state.damaging)
+    assert np.array_equal(screened.state.x, full.state.x)
     if scene == "flyer plate 1D":
         # a skipped row costs one criterion call, a checked one a call per pair (to its
         # 2-3 higher neighbours in 1D), so this is most rows skipped in most steps
@@ -263,18 +269,19 @@ def test_growing_each_pair_once_grows_both_bonds_as_each_would(scene):
             sim.step(sim.stable_dt())
         runs.append(sim)
     once, each = runs
-    growing = (each.damage > 0) & (each.damage < 1)
-    assert (each.damage >= 1.0).any() and growing.any(), "bonds must grow and fail"
-    assert np.array_equal(once.damage, each.damage)
+    growing = (each.state.damage > 0) & (each.state.damage < 1)
+    assert (each.state.damage >= 1.0).any() and growing.any(), "bonds must grow and fail"
+    assert np.array_equal(once.state.damage, each.state.damage)
     # with pairs_once the state lives in a pair's lower copy, and checkpoints write both
-    assert np.array_equal(once.checkpoint()[0]["bond_state"], each.bond_state)
-    assert np.array_equal(once.x, each.x)
+    once.checkpoint()
+    assert np.array_equal(once.state.persistent()["bond_state"], each.state.bond_state)
+    assert np.array_equal(once.state.x, each.state.x)
 
 
-def test_a_run_restored_while_bonds_grow_goes_on_as_the_one_not_stopped():
+def test_a_run_restored_while_bonds_grow_goes_on_as_the_one_not_stopped(tmp_path):
     """The 1D flyer plate stopped at 3.3 us, with its spall bonds growing (the first
-    fails at 3.06 us), restored into a new simulation, and run on to 4 us, steps the
-    same as the run not stopped, to the bit. Restoring once grew every damaging bond
+    fails at 3.06 us), its checkpoint written and read back into a new simulation,
+    and run on to 4 us, steps the same as the run not stopped, to the bit. Restoring once grew every damaging bond
     by the volume change from J = 1 (damage off by 0.30), rebuilt the pressure with
     the step's viscous heat in it, and took the viscous force with the end-of-step
     velocity (forces off by 5e6 N)."""
@@ -282,15 +289,18 @@ def test_a_run_restored_while_bonds_grow_goes_on_as_the_one_not_stopped():
     whole = Simulation(deck)
     while whole.time < 3.3e-6:
         whole.step(whole.stable_dt())
-    growing = (whole.damage > 0) & (whole.damage < 1)
-    assert growing.any() and (whole.damage >= 1).any(), "the checkpoint must fall while bonds grow"
-    arrays, attrs = whole.checkpoint()
+    growing = (whole.state.damage > 0) & (whole.state.damage < 1)
+    assert growing.any() and (whole.state.damage >= 1).any(), "the checkpoint must fall while bonds grow"
+    with OutputWriter(tmp_path / "stopped.h5", "{}", whole.scene.body_names, 1) as out:  # through the file
+        out.write_state_checkpoint(whole.state, whole.checkpoint())
     restored = Simulation(deck)
-    restored.restore({k: v.copy() for k, v in arrays.items()}, dict(attrs))
-    assert np.array_equal(restored.force, whole.force) and np.array_equal(restored.sigma, whole.sigma)
+    attrs, loaded = load_checkpoint(tmp_path / "stopped.h5", restored.state)
+    assert attrs["format_version"] == FORMAT_VERSION and restored.time == whole.time
+    restored.restore(attrs, loaded)
+    assert np.array_equal(restored.state.force, whole.state.force) and np.array_equal(restored.state.sigma, whole.state.sigma)
     for sim in (whole, restored):
         while sim.time < 4e-6:
             sim.step(sim.stable_dt())
     assert restored.step_count == whole.step_count
     for name in ("damage", "bond_state", "x", "v", "sigma", "material_state"):
-        assert np.array_equal(getattr(restored, name), getattr(whole, name)), name
+        assert np.array_equal(getattr(restored.state, name), getattr(whole.state, name)), name

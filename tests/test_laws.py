@@ -204,7 +204,7 @@ def test_gradual_growth_does_not_depend_on_the_step():
 
 # ---------------------------------------------------------------- Chang-Chang
 
-# IM7/8552 (MATERIALS.md)
+# IM7/8552 (docs/architecture.md §8.3)
 XT, YT, SC, SN, SBC, SCA, G12 = 2326.2 * MPa, 62.3 * MPa, 92.3 * MPa, 62 * MPa, 92 * MPa, 92 * MPa, 5.29 * GPa
 ALPHA = 2.9e-8 / MPa**3  # 2.9e-8 MPa^-3 in Pa^-3
 
@@ -353,7 +353,7 @@ def test_visibility_runs_for_bonds_broken_by_their_reverse():
     neighbour bond on that side, 6->4 (hookspecs: the rule runs "for a particle
     when one of its bonds has just reached damage 1")."""
     from conftest import deck_from
-    from sphdmg.simulation import Simulation
+    from sphdmg.solver import Simulation
 
     ply = {"model": "orthotropic_elastic", "density": 1580, "e1": "171.42 GPa", "e2": "9.08 GPa",
            "e3": "9.08 GPa", "g12": "5.29 GPa", "g13": "5.29 GPa", "g23": "2.99 GPa", "nu12": 0.32, "nu13": 0.32,
@@ -372,11 +372,11 @@ def test_visibility_runs_for_bonds_broken_by_their_reverse():
     def bond(i, j):
         return int(np.nonzero((rows == i) & (s.neighbours == j))[0][0])
 
-    sim.sigma[:] = 0.0
-    sim.sigma[5, 0, 0] = 1.1 * XT
-    sim.damage_stage(1e-9)
-    assert [sim.damage[bond(5, 6)], sim.damage[bond(5, 7)], sim.damage[bond(6, 5)], sim.damage[bond(7, 5)]] == [1.0] * 4
-    assert sim.damage[bond(6, 4)] == 1.0
+    sim.state.sigma[:] = 0.0
+    sim.state.sigma[5, 0, 0] = 1.1 * XT
+    sim.damage_stage.run(1e-9)
+    assert [sim.state.damage[bond(5, 6)], sim.state.damage[bond(5, 7)], sim.state.damage[bond(6, 5)], sim.state.damage[bond(7, 5)]] == [1.0] * 4
+    assert sim.state.damage[bond(6, 4)] == 1.0
 
 
 # ---------------------------------------------------------------- visibility: neighbour shadow

@@ -7,8 +7,10 @@ import pytest
 
 from conftest import deck_from, example, flyer_plate_pair
 from sphdmg.analysis.elastic_impact import crossing_time
-from sphdmg.analysis.hugoniot import from_deck, impedance_match
-from sphdmg.simulation import run
+from oracles.hugoniot import from_deck, impedance_match
+from sphdmg.solver import run
+
+pytestmark = pytest.mark.validation  # the lanes: tests/conftest.py
 
 ONE_D = example("flyer_plate_1d.json")
 del ONE_D["bodies"]["target"]["damage"]  # the undamaged shock physics
@@ -47,7 +49,7 @@ def _symmetric_impact(dim, velocity, spacing="50 um", target="40 mm", gauges=(),
 def test_shock_speed_and_elastic_precursor_in_a_long_target():
     deck = _symmetric_impact(1, 304.0, gauges=(0.010, 0.030))
     r = run(deck, write=False, progress=False)
-    sc = r.state.scene
+    sc = r.simulation.scene
     x = [sc.X[g.particle, 0] for g in sc.gauges]
     up = 152.0
     hel = -(2703 * 5240**2 + 4 / 3 * 27.6e9) * 0.29e9 / (2 * 27.6e9)
@@ -78,7 +80,7 @@ def test_symmetric_impacts_stay_on_the_hugoniot_1d(velocity):
     deck = _symmetric_impact(1, velocity, target="10 mm", gauges=(0.004,), end=1.5e-6)
     r = run(deck, write=False, progress=False)
     assert r.summary["status"] == "completed"
-    assert np.isfinite(r.state.v).all()
+    assert np.isfinite(r.simulation.state.v).all()
     assert _plateau_error(r, velocity, 1) == pytest.approx(0, abs=0.03)
 
 
@@ -86,7 +88,7 @@ def test_symmetric_impacts_stay_on_the_hugoniot_1d(velocity):
 def test_symmetric_impacts_stay_on_the_hugoniot_3d(velocity):
     deck = _symmetric_impact(3, velocity, spacing="1e-4", target="10 mm", gauges=(0.004,), end=1.5e-6)
     r = run(deck, write=False, progress=False)
-    assert np.isfinite(r.state.v).all()
+    assert np.isfinite(r.simulation.state.v).all()
     assert _plateau_error(r, velocity, 3) == pytest.approx(0, abs=0.03)
 
 

@@ -39,7 +39,7 @@ def first_cut(sim, body: str, planes, until: float) -> tuple[float, np.ndarray] 
         sim.step(sim.stable_dt())
         if sim.first_failure is None:
             continue
-        cut = cut_planes(sim.damage, crossing)
+        cut = cut_planes(sim.state.damage, crossing)
         if len(cut):
             return sim.time, planes[cut]
     return None

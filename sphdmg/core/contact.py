@@ -76,7 +76,7 @@ SKIN = 0.5
 
 
 @jit(parallel=True)
-def _scan_pairs(x, body, candidates, n_real, dim, allowed, reach, lo, cell, dims, start, order, offsets, neighbours,
+def scan_pairs(x, body, candidates, n_real, dim, allowed, reach, lo, cell, dims, start, order, offsets, neighbours,
                 damage, fill, pair_offsets, pairs, counts):
     """For each real candidate (row q), the candidates j that may touch it within `reach`
     of their bodies: counted into `counts`, or (fill=True) written into its row of `pairs`."""
@@ -114,19 +114,20 @@ def _scan_pairs(x, body, candidates, n_real, dim, allowed, reach, lo, cell, dims
             counts[q] = at
 
 
-def contact_pairs(x, body, candidates, n_real, dim, allowed, distance, skin, offsets, neighbours, damage):
+def contact_pairs(scan_pairs, x, body, candidates, n_real, dim, allowed, distance, skin, offsets, neighbours, damage):
     """(pair_offsets, pairs): CSR rows over the candidates of the particles each real
     candidate may touch before any candidate moves skin / 2: within the contact
-    distance plus `skin`, and, in one body, not joined by an intact bond."""
+    distance plus `skin`, and, in one body, not joined by an intact bond.
+    `scan_pairs` is the run's build of the kernel of that name."""
     reach = np.where(allowed, distance + skin, 0.0)
     lo, cell, dims, start, order = build_grid(x, candidates, float(reach.max()), dim)
     counts = np.zeros(len(candidates), np.int64)
     pair_offsets = np.zeros(len(candidates) + 1, np.int64)
     args = (x, body, candidates, n_real, dim, allowed, reach, lo, cell, dims, start, order, offsets, neighbours, damage)
-    _scan_pairs(*args, False, pair_offsets, np.empty(0, np.uint32), counts)
+    scan_pairs(*args, False, pair_offsets, np.empty(0, np.uint32), counts)
     np.cumsum(counts, out=pair_offsets[1:])
     pairs = np.empty(pair_offsets[-1], np.uint32)
-    _scan_pairs(*args, True, pair_offsets, pairs, counts)
+    scan_pairs(*args, True, pair_offsets, pairs, counts)
     return pair_offsets, pairs
 
 

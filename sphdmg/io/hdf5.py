@@ -9,8 +9,14 @@ and shapes here must not drift:
                            plus caller-supplied extras
     /gauges/<name>/<q>     1D series, "time" among them
     /energy/<key>          1D series
-    /checkpoint            arrays + attrs needed to restart
-    /summary               attrs only
+    /checkpoint            what a restart needs: the persistent fields of the state
+                           (sphdmg.state), attrs format_version, time, step and the
+                           energy ledger's accumulated terms
+    /broken_bonds          (m, 2) particle pairs of the bonds broken at the last snapshot
+    /summary               attrs only (written when the run ends)
+
+This module is the one that writes and reads the layout: restore reads through
+`load_checkpoint` and `read_histories`.
 """
 
 from __future__ import annotations
@@ -22,6 +28,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
+from ..state import FORMAT_VERSION, CheckpointError
 from .xdmf import write_xdmf_from_file
 
 _STANDARD = ("position", "velocity", "stress", "damage", "body")
@@ -115,6 +122,12 @@ class OutputWriter:
             group.attrs[key] = value
         self._file.flush()
 
+    def write_state_checkpoint(self, state, attrs: dict) -> None:
+        """The state's persistent fields as /checkpoint, with the clock, `attrs` and the
+        format version."""
+        self.write_checkpoint(state.persistent(),
+                              {"format_version": FORMAT_VERSION, "time": state.time, "step": state.step, **attrs})
+
     def write_broken_bonds(self, pairs: np.ndarray, time: float) -> None:
         """(Re)write /broken_bonds: the particle pairs (i, j) of the bonds broken at `time`
         (the last snapshot), so a crack can be drawn."""
@@ -167,6 +180,49 @@ def read_checkpoint(path) -> tuple[dict[str, np.ndarray], dict]:
         group.visititems(collect)
         attrs = {k: _plain(v) for k, v in group.attrs.items()}
     return arrays, attrs
+
+
+def load_checkpoint(path, state) -> tuple[dict, set[str]]:
+    """Reads the checkpoint of the result file at `path` into the persistent fields of
+    `state`, and sets its clock; returns the checkpoint's attributes and the names of
+    the fields loaded. Raises CheckpointError for a checkpoint that this version cannot
+    read or that does not fit the state."""
+    arrays, attrs = read_checkpoint(path)
+    version = int(attrs.get("format_version", 0))  # written before versions were
+    if version > FORMAT_VERSION:
+        raise CheckpointError(f"its checkpoint has format version {version}, and this sphdmg reads "
+                              f"versions up to {FORMAT_VERSION}: restart it with the sphdmg that wrote it, "
+                              f"or a newer one")
+    for key in ("time", "step"):
+        if key not in attrs:
+            raise CheckpointError(f"its checkpoint has no attribute '{key}'")
+    loaded = state.load_persistent(arrays, version)
+    state.time, state.step = float(attrs["time"]), int(attrs["step"])
+    return attrs, loaded
+
+
+def read_histories(path, until: float, gauges: dict[str, list[str]], energy_keys) -> tuple[dict, dict, float]:
+    """The gauge and energy histories of the result file at `path` up to time `until`
+    (inclusive), for the gauges and quantities asked for ({name: [quantity, ...]}, time
+    included), and the run's initial total energy: from /summary, or the first energy
+    row of a run that never wrote one."""
+    with h5py.File(path, "r") as f:
+        gauge_hist = {}
+        for name, quantities in gauges.items():
+            hist = gauge_hist[name] = {q: [] for q in quantities}
+            if f"gauges/{name}" in f:
+                group = f[f"gauges/{name}"]
+                keep = group["time"][()] <= until
+                for q in quantities:
+                    if q in group:
+                        hist[q].extend(group[q][()][keep].tolist())
+        energy_hist = {k: [] for k in energy_keys}
+        keep = f["energy/time"][()] <= until
+        for k in energy_keys:
+            energy_hist[k].extend(f[f"energy/{k}"][()][keep].tolist())
+        summary = f["summary"].attrs if "summary" in f else {}
+        e0 = float(summary.get("energy_initial", energy_hist["total"][0]))
+    return gauge_hist, energy_hist, e0
 
 
 def _as(values, dtype, name: str, ncols: int | None = None, n: int | None = None) -> np.ndarray:

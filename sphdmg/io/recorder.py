@@ -1,0 +1,107 @@
+"""What a run records: gauge histories every step, the energy history, and snapshots
+with the checkpoint that goes with them. The run loop hands the recorder its state;
+the recorder reads declared fields of it (sphdmg.state) and of the scene, and knows
+nothing of the stages.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ..voigt import STRESS_INDEX, VOIGT
+
+_AXIS = {"x": 0, "y": 1, "z": 2}
+
+
+def gauge_value(state, scene, particle: int, quantity: str) -> float:
+    """A gauge's quantity at its particle: stress_<ab>, velocity_<a> or displacement_<a>."""
+    if quantity in STRESS_INDEX:
+        a, b = STRESS_INDEX[quantity]
+        return float(state.sigma[particle, a, b])
+    kind, axis = quantity.split("_")
+    a = _AXIS[axis]
+    if kind == "velocity":
+        return float(state.v[particle, a])
+    return float(state.x[particle, a] - scene.X[particle, a])
+
+
+def stress_voigt(state, n: int) -> np.ndarray:
+    return np.stack([state.sigma[:n, a, b] for a, b in VOIGT], axis=1)
+
+
+def broken_bonds(state, scene) -> np.ndarray:
+    """Broken bonds per particle."""
+    if not scene.n_bonds:
+        return np.zeros(scene.n, np.int32)
+    offsets = scene.offsets
+    return np.add.reduceat((state.damage >= 1.0).astype(np.int32), offsets[:-1]) * (np.diff(offsets) > 0)
+
+
+def broken_pairs(state, scene) -> np.ndarray:
+    """(m, 2) particle pairs i < j of the broken bonds between real particles."""
+    rows = np.repeat(np.arange(scene.n), np.diff(scene.offsets))
+    pick = (state.damage >= 1.0) & (scene.neighbours > rows) & (scene.neighbours < scene.n)
+    return np.stack([rows[pick], scene.neighbours[pick]], axis=1)
+
+
+def mean_damage(state, scene) -> np.ndarray:
+    counts = np.diff(scene.offsets)
+    sums = np.add.reduceat(state.damage, scene.offsets[:-1]) if scene.n_bonds else np.zeros(scene.n)
+    return np.where(counts > 0, sums / np.maximum(counts, 1), 0.0)
+
+
+class Recorder:
+    """Histories in memory, snapshots and checkpoints to the result file (none when
+    `path` is None). With `resume`, the (gauge, energy) histories of the run that
+    is being continued."""
+
+    def __init__(self, scene, energy_keys, path: Path | None, deck_json: str, dimension: int,
+                 damage: bool, resume: tuple[dict, dict] | None = None, resume_after: float | None = None):
+        from .hdf5 import OutputWriter
+
+        self.scene, self.energy_keys, self.damage = scene, tuple(energy_keys), damage
+        self.gauges = {g.name: {q: [] for q in ["time"] + g.record} for g in scene.gauges}
+        self.energy = {k: [] for k in self.energy_keys}
+        if resume is not None:
+            self.gauges, self.energy = resume
+        self.writer = None
+        if path is not None:
+            self.writer = OutputWriter(path, deck_json, scene.body_names, dimension, resume_after=resume_after)
+
+    def sample_gauges(self, state):
+        for g in self.scene.gauges:
+            h = self.gauges[g.name]
+            h["time"].append(state.time)
+            for q in g.record:
+                h[q].append(gauge_value(state, self.scene, g.particle, q))
+
+    def sample_energy(self, time: float, ledger):
+        for k in self.energy_keys:
+            self.energy[k].append(time if k == "time" else getattr(ledger, k))
+
+    def snapshot(self, state, checkpoint_attrs: dict):
+        """A snapshot of the state, and the checkpoint and histories up to it."""
+        if self.writer is None:
+            return
+        s, w = self.scene, self.writer
+        x = state.x[: s.n]
+        w.write_snapshot(state.step, state.time, x, state.v[: s.n], stress_voigt(state, s.n), mean_damage(state, s),
+                         s.body[: s.n], extra={"displacement": x - s.X[: s.n], "broken_bonds": broken_bonds(state, s)})
+        if self.damage:
+            w.write_broken_bonds(broken_pairs(state, s), state.time)
+        w.write_state_checkpoint(state, checkpoint_attrs)
+        w.write_gauges(self.gauge_arrays())
+        w.write_energy(self.energy_arrays())
+
+    def gauge_arrays(self) -> dict[str, dict[str, np.ndarray]]:
+        return {k: {q: np.asarray(v) for q, v in h.items()} for k, h in self.gauges.items()}
+
+    def energy_arrays(self) -> dict[str, np.ndarray]:
+        return {k: np.asarray(v) for k, v in self.energy.items()}
+
+    def close(self, summary: dict):
+        if self.writer is not None:
+            self.writer.write_summary(summary)
+            self.writer.close()
