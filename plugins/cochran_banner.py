@@ -1,4 +1,4 @@
-"""Cochran-Banner spall (paper eqs. 22-26), as DESIGN §4 specifies.
+"""Cochran-Banner spall (paper eqs. 22-26), as docs/architecture.md §4.5 specifies.
 
 Initiation: the bond traction T_ij exceeds the spall strength Sigma.
 Growth: the bond accumulates its positive volume increments dV_ij (eq. 23) and

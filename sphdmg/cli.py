@@ -1,6 +1,6 @@
 """The command line: parses, calls, prints; no physics here.
 
-Exit codes (DESIGN §6): 0 success, 2 invalid input (the message names the field
+Exit codes (docs/architecture.md §6.2): 0 success, 2 invalid input (the message names the field
 path and what was expected, no traceback), 1 a run that failed (which step,
 which particle, which quantity; the state reached is saved).
 """
@@ -113,7 +113,7 @@ def _cmd_validate(args) -> int:
 
 def _cmd_run(args) -> int:
     from .deck.load import load_deck
-    from .simulation import RestartError, RunError, format_profile, format_summary, run
+    from .solver import RestartError, RunError, format_profile, format_summary, run
 
     # a restart appends to the file it starts from, unless -o names another
     deck = load_deck(args.deck, args.set, output=args.output or args.restart)
@@ -127,7 +127,7 @@ def _cmd_run(args) -> int:
         return _fail(f"run failed: {exc}; the state reached is in {deck.output.file}", EXIT_FAILED)
     print(format_summary(result.summary))
     if args.profile:
-        print(format_profile(result.state.profile, result.summary))
+        print(format_profile(result.simulation.profile, result.summary))
     print(f"output: {result.output} (+ {result.output.with_suffix('.xdmf').name})")
     if args.plot and result.gauges:
         from .io.plot import plot_gauges

@@ -56,7 +56,7 @@ class Q(IntEnum):
     TRACTION = 0  # T_ij = 1/2 (n.sigma_i.n + n.sigma_j.n), n the current bond direction (eqs. 19-20)
     VON_MISES = 1  # 1/2 (von Mises_i + von Mises_j) (eq. 21)
     MAX_PRINCIPAL = 2  # 1/2 (largest principal stress of i + of j)
-    STRESS_I = 3  # 6 slots: stress of i in its material axes, Voigt 11 22 33 23 13 12
+    STRESS_I = 3  # 6 slots: stress of i in its material axes, in sphdmg.voigt's order (11 22 33 23 13 12)
     STRESS_J = 9  # 6 slots: stress of j in i's material axes
     DIRECTION = 15  # 3 slots: reference bond direction X_ij / |X_ij| in i's material axes
     VOLUME_INCREMENT = 18  # dV_ij of this step, 1/2 (V0_i dJ_i + V0_j dJ_j) (eq. 23)
@@ -161,6 +161,19 @@ def register_visibility_rules(register: Callable[[VisibilityRule], None]) -> Non
     """
 
 
+@hookspec
+def register_materials(register: Callable) -> None:
+    """Register material models.
+
+    Called once when the registry loads. Call ``register(MaterialModel(...))``
+    (sphdmg.materials.base) for each model: its deck config, its stress kernel
+    ``stress(i, mat, F, Fdot, dt, axes, stiffness, params, deviator, state, sigma,
+    sound_speed, P, work) -> float``, a module-level ``@jit(inline=True)`` function
+    that the deformation pass compiles in, and how a deck material becomes its
+    stiffness and parameter row.
+    """
+
+
 # What a plugin needs besides the hooks, so that it imports this module only:
 # the project's jit decorator (kernels are cached on disk like the core's), the
 # field types that read units from decks ("1.2 GPa"), and math for bond loops.
@@ -168,6 +181,7 @@ from ._jit import jit  # noqa: E402
 from .core.powers import two_thirds_power  # noqa: E402
 from .deck.models import Model as Config  # noqa: E402  (extra="forbid")
 from .deck.models import Real, quantity  # noqa: E402
+from .materials.base import MaterialModel  # noqa: E402
 
 __all__ = ["hookimpl", "hookspec", "Q", "QUANTITIES", "Law", "InitiationCriterion", "GrowthLaw",
-           "VisibilityRule", "jit", "Config", "Real", "quantity", "two_thirds_power"]
+           "VisibilityRule", "MaterialModel", "jit", "Config", "Real", "quantity", "two_thirds_power"]

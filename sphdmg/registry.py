@@ -1,4 +1,4 @@
-"""The plugin registry: built-in and third-party damage laws, by name.
+"""The plugin registry: built-in and third-party damage laws and material models, by name.
 
 Built-in laws (package ``sphdmg_plugins``, folder ``plugins/``) are found through
 the same entry-point group, ``sphdmg``, that a third-party package declares:
@@ -64,12 +64,14 @@ class Registry:
         self.manager.register(plugin, name=name)
         self._sources[name] = source
         self.laws.cache_clear()
+        self.materials.cache_clear()
 
     def remove(self, name: str):
         self.manager.unregister(name=name)
         self._sources.pop(name, None)
         self.broken.pop(name, None)
         self.laws.cache_clear()
+        self.materials.cache_clear()
 
     @functools.lru_cache(maxsize=None)
     def laws(self, kind: str) -> dict[str, Entry]:
@@ -91,6 +93,29 @@ class Registry:
                         f"two plugins register the {kind} law '{law.name}': plugin '{other.plugin}' "
                         f"({other.distribution} {other.version}) and plugin '{impl.plugin_name}' ({dist} {version})")
                 found[law.name] = Entry(law, impl.plugin_name, dist, version)
+        return found
+
+    @functools.lru_cache(maxsize=None)
+    def materials(self) -> dict:
+        """name -> MaterialModel: the built-in models (sphdmg.materials), then those
+        the plugins register, in the order they register them."""
+        from .materials import builtin_models
+
+        found = {model.name: model for model in builtin_models()}
+        owner = dict.fromkeys(found, "sphdmg.materials")
+        for impl in self.manager.hook.register_materials.get_hookimpls():
+            dist, version = self._sources.get(impl.plugin_name, (IN_PROCESS, ""))
+            collected = []
+            try:
+                impl.function(register=collected.append)
+            except Exception as exc:
+                self.broken[impl.plugin_name] = f"{dist} {version}: {type(exc).__name__}: {exc}"
+                continue
+            for model in collected:
+                if model.name in found:
+                    raise RegistryError(f"two plugins register the material model '{model.name}': "
+                                        f"'{owner[model.name]}' and plugin '{impl.plugin_name}' ({dist} {version})")
+                found[model.name], owner[model.name] = model, impl.plugin_name
         return found
 
     def __hash__(self):

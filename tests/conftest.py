@@ -51,7 +51,7 @@ def flyer_plate_pair(spacing: float) -> tuple[dict, dict]:
 @pytest.fixture(scope="session", autouse=True)
 def warm_kernels():
     """Compile (or load from cache) the step kernels once, on the smallest scene."""
-    from sphdmg.simulation import Simulation
+    from sphdmg.solver import Simulation
 
     d = example("elastic_bar_impact_1d.json")
     sim = Simulation(deck_from(d, **{"bodies.flyer.spacing": 1e-3, "bodies.target.spacing": 1e-3}))
@@ -80,3 +80,23 @@ def cracking_block():
             "slab": {"material": "al", "spacing": 1e-4, "velocity": [0, 0, "-300 m/s"],
                      "geometry": {"type": "box", "min": [0, 0, side + 0.5e-4], "max": [side, side, side + 2.5e-4]}}},
         "contact": [{"bodies": ["block", "slab"]}], "output": {"file": "threads.h5"}})
+
+
+LANES = ("unit", "validation", "slow")  # pyproject.toml registers them; README: the command for each
+
+
+@pytest.hookimpl(tryfirst=True)  # before `-m` picks a lane
+def pytest_collection_modifyitems(items):
+    """Every test in exactly one lane: `slow` if it (or its parameter) is marked so, else
+    `validation` if its module is (``pytestmark = pytest.mark.validation``), else `unit`.
+    A slow test of a validation module is in the slow lane only, so a module's lane mark
+    moves from the module onto each of its tests."""
+    lanes = []
+    for item in items:
+        marks = {m.name for m in item.iter_markers()}
+        lanes.append((item, "slow" if "slow" in marks else "validation" if "validation" in marks else "unit"))
+    for item, lane in lanes:
+        for node in item.listchain():
+            node.own_markers[:] = [m for m in node.own_markers if m.name not in ("unit", "validation")]
+        if lane != "slow":
+            item.add_marker(lane)

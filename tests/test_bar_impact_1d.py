@@ -7,7 +7,9 @@ import pytest
 
 from conftest import deck_from, example
 from sphdmg.analysis.elastic_impact import ElasticImpact, crossing_time, longitudinal_speed, plateau, relative_l1
-from sphdmg.simulation import run
+from sphdmg.solver import run
+
+pytestmark = pytest.mark.validation  # the lanes: tests/conftest.py
 
 DECK = example("elastic_bar_impact_1d.json")
 
@@ -17,7 +19,7 @@ def _run(refine: int = 1, **changes):
     d = deck_from(DECK, **{"bodies.flyer.spacing": s, "bodies.target.spacing": s, "time.end": "2.8 us", **changes})
     r = run(d, write=False, progress=False)
     g = r.gauges["mid"]
-    sc = r.state.scene
+    sc = r.simulation.scene
     depth = sc.X[sc.gauges[0].particle, 0]  # the gauge particle's own position
     m = d.materials["steel"]
     exact = ElasticImpact(m.density, longitudinal_speed(m.youngs_modulus, m.poisson_ratio, m.density),
@@ -58,12 +60,12 @@ def test_flyer_stops_and_separates():
     """Equal impedances: the flyer hands all its momentum to the target and comes off it."""
     d = deck_from(DECK, **{"time.end": "3.5 us"})
     r = run(d, write=False, progress=False)
-    sim = r.state
+    sim = r.simulation
     flyer = sim.scene.body[: sim.scene.n] == 0
-    m, v = sim.scene.mass, sim.v[: sim.scene.n, 0]
+    m, v = sim.scene.mass, sim.state.v[: sim.scene.n, 0]
     p0 = m[flyer].sum() * 100.0
     assert abs((m[flyer] @ v[flyer]) / p0) < 0.02
     assert (m[~flyer] @ v[~flyer]) / p0 == pytest.approx(1.0, abs=0.02)
-    assert sim.contact_energy.sum() == 0.0
-    gap = sim.x[~flyer, 0].min() - sim.x[flyer, 0].max()
+    assert sim.state.contact_energy.sum() == 0.0
+    gap = sim.state.x[~flyer, 0].min() - sim.state.x[flyer, 0].max()
     assert gap > d.bodies["flyer"].spacing  # farther apart than the contact distance

@@ -2,7 +2,7 @@
 opens lies where the law's one-sided bond selection (paper Fig. 2) puts it.
 
 Set-up. A block of one ply (a `laminate` with stacking [0]: fibres a = x,
-b = y, c = z), MATERIALS.md elastic constants and strengths (no scaling), with
+b = y, c = z), docs/architecture.md §8.3 elastic constants and strengths (no scaling), with
 Chang-Chang initiation (alpha = 2.9e-8 MPa^-3) and `immediate` growth. It is
 pulled along a, b or c by a linear initial velocity from -v0 at one end to +v0
 at the other, with free ends.
@@ -67,11 +67,14 @@ import pytest
 
 from conftest import deck_from
 from sphdmg.analysis.spall import crossing_bonds
-from sphdmg.simulation import Simulation
+from sphdmg.io.recorder import broken_pairs
+from sphdmg.solver import Simulation
+
+pytestmark = pytest.mark.validation  # the lanes: tests/conftest.py
 
 PLY = {"model": "orthotropic_elastic", "density": 1580, "e1": "171.42 GPa", "e2": "9.08 GPa", "e3": "9.08 GPa",
        "g12": "5.29 GPa", "g13": "5.29 GPa", "g23": "2.99 GPa", "nu12": 0.32, "nu13": 0.32, "nu23": 0.52,
-       "notes": "IM7/8552, MATERIALS.md (NASA CompDam_DGD)"}
+       "notes": "IM7/8552, docs/architecture.md §8.3 (NASA CompDam_DGD)"}
 CHANG_CHANG = {"law": "chang_chang", "fibre_tension": "2326.2 MPa", "matrix_tension": "62.3 MPa",
                "shear": "92.3 MPa", "normal_tension": "62 MPa", "shear_bc": "92 MPa", "shear_ca": "92 MPa",
                "shear_modulus": "5.29 GPa", "alpha": "2.9e-8 MPa^-3"}
@@ -96,7 +99,7 @@ def ply_deck(axis: int, along: int, across: int, v0: float, end: float, spacing:
     geometry = {"type": "laminate", "min": [0.0, 0.0, 0.0], "max": hi, "stacking": [0], "ply_thickness": hi[2],
                 "normal_axis": 2, "reference_axis": 0}
     return deck_from({
-        "title": f"one IM7/8552 ply pulled along {NAMES[axis]}, Chang-Chang + immediate (MATERIALS.md)",
+        "title": f"one IM7/8552 ply pulled along {NAMES[axis]}, Chang-Chang + immediate (docs/architecture.md §8.3)",
         "dimension": 3, "time": {"end": end}, "materials": {"ply": PLY},
         "viscosity": {"linear": 1.0, "quadratic": 2.0},
         "bodies": {"ply": {"material": "ply", "spacing": spacing, "geometry": geometry,
@@ -123,8 +126,8 @@ def pull_until_cut(axis, spacing=SPACING, scale=1, ligament=LIGAMENT):
     cut = None
     while sim.time < deck.time.end:
         sim.step(sim.stable_dt())
-        if (sim.damage >= 1.0).any():
-            left = np.array([np.sum(sim.damage[bonds] < 1.0) for bonds in crossing]) / reference
+        if (sim.state.damage >= 1.0).any():
+            left = np.array([np.sum(sim.state.damage[bonds] < 1.0) for bonds in crossing]) / reference
             if left.min() <= ligament:
                 cut = int(np.argmin(left))
                 break
@@ -142,7 +145,7 @@ def crack_plane(sim, n):
     """The broken pairs, their midpoints, the plane fitted through them (normal and
     singular values) and its angle to `n` in degrees."""
     s = sim.scene
-    pairs = sim.broken_pairs()
+    pairs = broken_pairs(sim.state, sim.scene)
     mid = 0.5 * (s.X[pairs[:, 0]] + s.X[pairs[:, 1]])
     normal, sv = crack_normal(mid)
     return pairs, mid, normal, sv, math.degrees(math.acos(min(1.0, abs(normal @ n))))
@@ -162,7 +165,7 @@ def check_crack(axis, scale=1, spacing=SPACING, ligament=LIGAMENT):
     rows = np.repeat(np.arange(s.n), np.diff(s.offsets))
     e = s.X[s.neighbours] - s.X[rows]
     e /= np.linalg.norm(e, axis=1)[:, None]
-    owners = sim.damaging
+    owners = sim.state.damaging
     pairs, mid, normal, sv, angle = crack_plane(sim, n)
     layers = np.unique(np.rint(s.X[rows[owners], axis] / spacing - 0.5).astype(int))
     report = (f"pulled along {NAMES[axis]}: v0 {v0:.2f} m/s, crack at {sim.time * 1e6:.3f} us (apex {t_apex * 1e6:.3f} us) "
@@ -176,12 +179,12 @@ def check_crack(axis, scale=1, spacing=SPACING, ligament=LIGAMENT):
     assert np.all(e[owners] @ n > 0.0), report
     # ... and each bond the law broke has exactly one owner, the particle on the -n
     # side; its reverse is broken by the symmetrisation only
-    broken = (sim.damage >= 1.0) & (s.neighbours < s.n)
-    assert np.all(sim.damage[s.reverse[broken]] >= 1.0), report
-    own_here, own_there = sim.damaging[broken], sim.damaging[s.reverse[broken]]
+    broken = (sim.state.damage >= 1.0) & (s.neighbours < s.n)
+    assert np.all(sim.state.damage[s.reverse[broken]] >= 1.0), report
+    own_here, own_there = sim.state.damaging[broken], sim.state.damaging[s.reverse[broken]]
     by_law = own_here | own_there
     # the rest were left by a particle that lost its support between two cracked layers
-    left_by_debris = ~sim.supported[rows[broken]] | ~sim.supported[s.neighbours[broken]]
+    left_by_debris = ~sim.state.supported[rows[broken]] | ~sim.state.supported[s.neighbours[broken]]
     assert np.all(left_by_debris[~by_law]), report
     assert np.all(own_here[by_law] ^ own_there[by_law]), report
     ahead = (s.X[s.neighbours[broken]] - s.X[rows[broken]]) @ n > 0  # this row's particle is on the -n side
@@ -220,7 +223,7 @@ DEBRIS_SPREADS_THE_FINE_CRACK = pytest.mark.xfail(reason=(
     "column from blowing up), the fine ply's crack stalls: along b, 40 particles between the first two "
     "cracked layers become debris at 2.06 us, the cut then keeps 37-47 % of its bonds until 2.26 us and 10 % "
     "only at 2.52 us (apex 2.50 us), and meanwhile the law's other modes fire next to it: owners spread "
-    "over layers 43-52 (b) and 44-48, 52 (c) of 96; the crack normal stays within 0.13 deg (docs/decisions.md)"), strict=False)
+    "over layers 43-52 (b) and 44-48, 52 (c) of 96; the crack normal stays within 0.13 deg (docs/decisions.md)"))
 
 
 @pytest.mark.slow
@@ -260,4 +263,4 @@ def test_fine_transverse_cracks_lie_as_the_mode_says_though_more_layers_fail(axi
         s = sim.scene
         rows = np.repeat(np.arange(s.n), np.diff(s.offsets))
         e = s.X[s.neighbours] - s.X[rows]
-        assert np.all(e[sim.damaging] @ n > 0.0)
+        assert np.all(e[sim.state.damaging] @ n > 0.0)

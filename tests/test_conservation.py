@@ -6,7 +6,9 @@ import numpy as np
 import pytest
 
 from conftest import deck_from, example
-from sphdmg.simulation import Simulation, run
+from sphdmg.solver import Simulation, run
+
+pytestmark = pytest.mark.validation  # the lanes: tests/conftest.py
 
 
 def _impact_3d(spacing=1e-3, hourglass=10.0):
@@ -27,7 +29,7 @@ def _impact_3d(spacing=1e-3, hourglass=10.0):
 
 def _momentum(sim):
     n = sim.scene.n
-    return sim.scene.mass @ sim.v[:n]
+    return sim.scene.mass @ sim.state.v[:n]
 
 
 @pytest.mark.parametrize("deck", ["1d", "3d"])
@@ -35,11 +37,11 @@ def test_linear_momentum_is_conserved_to_round_off(deck):
     d = deck_from(example("elastic_bar_impact_1d.json")) if deck == "1d" else _impact_3d()
     sim = Simulation(d)
     p0 = _momentum(sim)
-    scale = sim.scene.mass @ np.linalg.norm(sim.v[: sim.scene.n], axis=1)
+    scale = sim.scene.mass @ np.linalg.norm(sim.state.v[: sim.scene.n], axis=1)
     touched = 0.0
     while sim.time < d.time.end:
         sim.step(sim.stable_dt())
-        touched = max(touched, sim.contact_energy.sum())
+        touched = max(touched, sim.state.contact_energy.sum())
     assert touched > 0, "the bodies must be in contact for the test to mean anything"
     drift = np.abs(_momentum(sim) - p0).max() / scale
     assert drift < 1e-12, f"momentum drift {drift:.2e} of the total |p|"

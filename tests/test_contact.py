@@ -7,13 +7,13 @@ import pytest
 
 from conftest import cracking_block
 from sphdmg.core.contact import contact_forces, contact_pairs
-from sphdmg.simulation import Simulation
+from sphdmg.solver import Simulation
 
 
 def _contact_only(sim, pairs):
     s = sim.scene
     force, energy, touching = np.zeros((s.n, 3)), np.zeros(s.n_total), np.zeros(s.n_total, np.int64)
-    contact_forces(sim.x, s.body, s.contact_candidates, s.n, s.contact_distance, s.contact_stiffness, *pairs, force,
+    contact_forces(sim.state.x, s.body, s.contact_candidates, s.n, s.contact_distance, s.contact_stiffness, *pairs, force,
                    energy, touching)
     return force, energy, touching
 
@@ -26,19 +26,19 @@ def test_the_kept_pair_list_gives_the_forces_of_a_fresh_search(cracking):
     sim = Simulation(deck)
     s = sim.scene
     searches, touched = 0, 0
-    kept = sim._contact_pairs
+    kept = sim.contact.pairs
     for _ in range(120):
         sim.step(sim.stable_dt())
-        if sim._contact_pairs is not kept:
+        if sim.contact.pairs is not kept:
             searches += 1
-            kept = sim._contact_pairs
-        fresh = contact_pairs(sim.x, s.body, s.contact_candidates, s.n, s.dim, s.contact_allowed, s.contact_distance,
-                              0.0, s.offsets, s.neighbours, sim.damage)
+            kept = sim.contact.pairs
+        fresh = contact_pairs(sim.backend.scan_pairs, sim.state.x, s.body, s.contact_candidates, s.n, s.dim, s.contact_allowed, s.contact_distance,
+                              0.0, s.offsets, s.neighbours, sim.state.damage)
         expected, got = _contact_only(sim, fresh), _contact_only(sim, kept)
         assert np.allclose(got[0], expected[0], rtol=0, atol=1e-12 * max(np.abs(expected[0]).max(), 1.0))
         assert np.allclose(got[1], expected[1], rtol=0, atol=1e-12 * max(np.abs(expected[1]).max(), 1e-30))
         assert np.array_equal(got[2], expected[2])
         touched = max(touched, int(expected[2].sum()))
     assert touched > 0, "the slab must press the block"
-    assert (sim.damage >= 1.0).any() == cracking, "bonds must fail, which searches again"
+    assert (sim.state.damage >= 1.0).any() == cracking, "bonds must fail, which searches again"
     assert 1 < searches < 100, f"{searches} searches in 120 steps: the list must be kept, and renewed"

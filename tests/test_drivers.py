@@ -15,7 +15,7 @@ from sphdmg.registry import get_registry
 PROBE = """
 import json
 from sphdmg.deck.load import load_deck
-from sphdmg.simulation import Simulation
+from sphdmg.solver import Simulation
 sim = Simulation(load_deck("examples/flyer_plate_1d.json", ["time.end=1 ns"]))
 sim.step(sim.stable_dt())
 driver = sim.damage_laws[0].driver

@@ -7,9 +7,11 @@ import pytest
 
 from conftest import deck_from, example
 from sphdmg.analysis.elastic_impact import crossing_time, plateau
-from sphdmg.analysis.hugoniot import flyer_plate_facts, from_deck
+from oracles.hugoniot import flyer_plate_facts, from_deck
 from sphdmg.analysis.reference import reference_history
-from sphdmg.simulation import run
+from sphdmg.solver import run
+
+pytestmark = pytest.mark.validation  # the lanes: tests/conftest.py
 
 DECK = example("flyer_plate_1d.json")
 del DECK["bodies"]["target"]["damage"]  # the undamaged shock physics (the damage tests add it)
@@ -20,7 +22,7 @@ REFERENCE = reference_history("no_spall")
 def flyer_plate():
     d = deck_from(DECK, **{"gauges.mid": {"body": "target", "at": ["5.025 mm"], "record": ["stress_xx"]}})
     r = run(d, write=False, progress=False)
-    sc = r.state.scene
+    sc = r.simulation.scene
     depth = sc.X[sc.gauges[0].particle, 0] - 0.01
     facts = flyer_plate_facts(gauge_depth=depth, metal=from_deck(d.materials["al6061"]),
                               window=from_deck(d.materials["pmma"]))

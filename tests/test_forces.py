@@ -9,7 +9,7 @@ import numpy as np
 from conftest import deck_from, example
 from sphdmg.core.forces import bond_forces
 from sphdmg.core.kernel import norms, shape_and_slope
-from sphdmg.simulation import Simulation
+from sphdmg.solver import Simulation
 
 DAMAGE = {"initiation": {"law": "cochran_banner", "spall_strength": "100 GPa"},
           "growth": {"law": "cochran_banner", "critical_damage": "0.01 mm"}}
@@ -22,17 +22,17 @@ def _disturbed_bar():
     sim = Simulation(deck)
     s = sim.scene
     rng = np.random.default_rng(3)
-    sim.x[:s.n] += 0.02 * s.h[:s.n, None] * rng.standard_normal((s.n, 3))
-    sim.v[:s.n] += 20.0 * rng.standard_normal((s.n, 3))
+    sim.state.x[:s.n] += 0.02 * s.h[:s.n, None] * rng.standard_normal((s.n, 3))
+    sim.state.v[:s.n] += 20.0 * rng.standard_normal((s.n, 3))
     # the two bonds of a pair damaged differently, as a law reading material axes can
     # leave them between failures; some bonds broken, on both sides
-    sim.damage[:] = np.where(rng.random(s.n_bonds) < 0.3, rng.random(s.n_bonds), 0.0)
+    sim.state.damage[:] = np.where(rng.random(s.n_bonds) < 0.3, rng.random(s.n_bonds), 0.0)
     broken = rng.random(s.n_bonds) < 0.05
-    sim.damage[broken] = 1.0
-    sim.damage[s.reverse[broken & (s.reverse >= 0)]] = 1.0
-    sim.update_correction()
+    sim.state.damage[broken] = 1.0
+    sim.state.damage[s.reverse[broken & (s.reverse >= 0)]] = 1.0
+    sim.correction.run()
     sim.compute_forces(1e-9)
-    sim.supported[5] = False  # one particle without F: its pairs take F and density from the other end
+    sim.state.supported[5] = False  # one particle without F: its pairs take F and density from the other end
     return sim
 
 
@@ -42,37 +42,37 @@ def _row_sums(sim):
     n = s.n
     i = np.repeat(np.arange(n), np.diff(s.offsets))
     j = s.neighbours.astype(np.int64)
-    w = sim.damage.copy()
+    w = sim.state.damage.copy()
     pair = s.reverse >= 0
-    w[pair] = np.maximum(w[pair], sim.damage[s.reverse[pair]])
+    w[pair] = np.maximum(w[pair], sim.state.damage[s.reverse[pair]])
     keep = w < 1.0
     i, j, w, k = i[keep], j[keep], w[keep], np.nonzero(keep)[0]
     intact = 1.0 - w
     d = s.X[j] - s.X[i]
     VV = s.volume[i] * s.volume[j]
     g = (VV * s.gradient_weight[k])[:, None] * d
-    t = np.einsum("kab,kb->ka", sim.M[i] + sim.M[j], g)
-    J = sim.J
-    rho = np.where(sim.supported & (J > 0), s.density / np.where(J > 0, J, 1.0), 0.0)
+    t = np.einsum("kab,kb->ka", sim.state.M[i] + sim.state.M[j], g)
+    J = sim.state.J
+    rho = np.where(sim.state.supported & (J > 0), s.density / np.where(J > 0, J, 1.0), 0.0)
     act_i, act_j = rho[i] > 0, rho[j] > 0
     wi = np.where(act_i, np.where(act_j, 0.5, 1.0), 0.0)
     wj = 1.0 - wi
     both_dead = ~(act_i | act_j)
-    x = sim.x[j] - sim.x[i]
+    x = sim.state.x[j] - sim.state.x[i]
     rsq = np.maximum((x * x).sum(1), 1e-24 * s.h[i] ** 2)
-    e = (wi[:, None] * np.einsum("kab,kb->ka", sim.F[i], d) + wj[:, None] * np.einsum("kab,kb->ka", sim.F[j], d) - x)
-    stiffness = (sim.deck.hourglass.coefficient * 0.5 * (s.hourglass_modulus[i] + s.hourglass_modulus[j]) * intact * VV
+    e = (wi[:, None] * np.einsum("kab,kb->ka", sim.state.F[i], d) + wj[:, None] * np.einsum("kab,kb->ka", sim.state.F[j], d) - x)
+    stiffness = (sim.params.hourglass_coefficient * 0.5 * (s.hourglass_modulus[i] + s.hourglass_modulus[j]) * intact * VV
                  * s.hourglass_weight[k])
     q = (-stiffness * (e * x).sum(1) / rsq)[:, None] * x
-    a, b = sim._viscosity
-    approach = np.minimum(((sim.v[j] - sim.v[i]) * x).sum(1), 0.0)
+    a, b = sim.forces.viscosity
+    approach = np.minimum(((sim.state.v[j] - sim.state.v[i]) * x).sum(1), 0.0)
     h = s.h[i]
     r = np.sqrt(rsq)
     den = rsq + 0.01 * h * h
     slope = np.array([shape_and_slope(z)[1] for z in r / h])
     dw_norm = np.array([norms(z, s.dim)[1] for z in h])
     c = (intact * s.density[i] * s.volume[i] * s.density[j] * s.volume[j] * dw_norm * slope * h * approach
-         * (b * h * approach - a * 0.5 * (sim.sound_speed[i] + sim.sound_speed[j]) * den)
+         * (b * h * approach - a * 0.5 * (sim.state.sound_speed[i] + sim.state.sound_speed[j]) * den)
          / (den * den * (wi * rho[i] + wj * rho[j]) * r))
     c[both_dead] = 0.0
     q[both_dead] = 0.0
@@ -91,12 +91,12 @@ def test_each_pair_once_gives_the_per_row_sums_of_every_force_part():
     sim = _disturbed_bar()
     s = sim.scene
     assert s.n // s.slab_width >= 4, "the pass must run in several slabs of both parities"
-    assert len(s.ghost_source) and (sim.damage[s.reverse >= 0] != sim.damage[s.reverse[s.reverse >= 0]]).any()
-    bond_forces(sim.x, sim.v, s.X, s.volume, s.density, sim.J, sim.sound_speed, s.offsets, s.upper, s.neighbours,
-                s.reverse, s.slab_width, sim.damage, s.gradient_weight, s.hourglass_weight, s.h, s.dim, s.n, sim.M,
-                sim.F, sim.supported, s.hourglass_modulus, sim.deck.hourglass.coefficient, *sim._viscosity, sim.force,
-                sim.hourglass_force, sim.viscous_heat, sim.withheld_force)
-    computed = (sim.force, sim.hourglass_force, sim.viscous_heat, sim.withheld_force)
+    assert len(s.ghost_source) and (sim.state.damage[s.reverse >= 0] != sim.state.damage[s.reverse[s.reverse >= 0]]).any()
+    bond_forces(sim.state.x, sim.state.v, s.X, s.volume, s.density, sim.state.J, sim.state.sound_speed, s.offsets, s.upper, s.neighbours,
+                s.reverse, s.slab_width, sim.state.damage, s.gradient_weight, s.hourglass_weight, s.h, s.dim, s.n, sim.state.M,
+                sim.state.F, sim.state.supported, s.hourglass_modulus, sim.params.hourglass_coefficient, *sim.forces.viscosity, sim.state.force,
+                sim.state.hourglass_force, sim.state.viscous_heat, sim.state.withheld_force)
+    computed = (sim.state.force, sim.state.hourglass_force, sim.state.viscous_heat, sim.state.withheld_force)
     for name, got, expected in zip(("force", "hourglass", "heat", "withheld"), computed, _row_sums(sim)):
         assert np.abs(expected).max() > 0, name
         # sums in another order: round-off of the largest term

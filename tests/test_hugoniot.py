@@ -1,5 +1,6 @@
-"""sphdmg.analysis.hugoniot: the EOS, Hugoniots, impedance match and the flyer-plate facts of
-DESIGN.md §8, and the converged reference gauge histories in ../shared/reference/."""
+"""The Hugoniot oracle (tests/oracles/hugoniot.py): the EOS, Hugoniots, impedance match
+and the flyer-plate facts of docs/architecture.md §8.2, and the converged reference gauge
+histories in sphdmg/analysis/reference/."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ import numpy as np
 import pytest
 
 from sphdmg.analysis.reference import reference_history
-from sphdmg.analysis.hugoniot import (
+from oracles.hugoniot import (
     AL6061_T6, PMMA, Material, MaterialState, MieGruneisen, State, acoustic_spall_tension,
     compression, flyer_plate_facts, impedance_match, release, riemann, shock, transmission,
 )
@@ -211,7 +212,7 @@ def test_riemann_of_equal_states_is_trivial():
     assert r.sigma == pytest.approx(s.sigma, rel=1e-9)
 
 
-# ------------------------------------------------------------------ the paper's flyer plate (DESIGN §8)
+# ------------------------------------------------------------ the paper's flyer plate (docs/architecture.md §8.2)
 
 
 def test_flyer_plate_window_stress_hydrodynamic(facts):

@@ -1,17 +1,19 @@
 """Orthotropic wave speeds: a slender bar carries a longitudinal wave at the bar
 speed sqrt(E/rho) of its axis, sqrt(E1/rho) along the fibres and sqrt(E2/rho)
-across them (IM7/8552, MATERIALS.md)."""
+across them (IM7/8552, docs/architecture.md §8.3)."""
 
 import numpy as np
 import pytest
 
 from conftest import deck_from
 from sphdmg.analysis.elastic_impact import crossing_time
-from sphdmg.simulation import run
+from sphdmg.solver import run
+
+pytestmark = pytest.mark.validation  # the lanes: tests/conftest.py
 
 PLY = {"model": "orthotropic_elastic", "density": 1580, "e1": "171.42 GPa", "e2": "9.08 GPa", "e3": "9.08 GPa",
        "g12": "5.29 GPa", "g13": "5.29 GPa", "g23": "2.99 GPa", "nu12": 0.32, "nu13": 0.32, "nu23": 0.52,
-       "notes": "IM7/8552, MATERIALS.md (NASA CompDam_DGD)"}
+       "notes": "IM7/8552, docs/architecture.md §8.3 (NASA CompDam_DGD)"}
 
 
 def bar_wave_speed(axes, spacing=1e-3, length=0.1, width=0.004, end_time=3.5e-5):
@@ -28,7 +30,7 @@ def bar_wave_speed(axes, spacing=1e-3, length=0.1, width=0.004, end_time=3.5e-5)
                    "far": {"body": "bar", "at": [g2, width / 2, width / 2], "record": ["velocity_x"]}},
     })
     r = run(deck, write=False, progress=False)
-    sc = r.state.scene
+    sc = r.simulation.scene
     x = [sc.X[g.particle, 0] for g in sc.gauges]
     t1 = crossing_time(r.gauges["near"]["time"], r.gauges["near"]["velocity_x"], 0.5)
     t2 = crossing_time(r.gauges["far"]["time"], r.gauges["far"]["velocity_x"], 0.5)

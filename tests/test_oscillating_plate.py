@@ -44,7 +44,9 @@ import pytest
 from sphdmg.analysis.plate import first_mode_frequency
 from sphdmg.analysis.signals import fit_sine, period_from_crossings, zero_crossings
 from sphdmg.deck.load import load_deck
-from sphdmg.simulation import run
+from sphdmg.solver import run
+
+pytestmark = pytest.mark.validation  # the lanes: tests/conftest.py
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "oscillating_plate_2d.json"
 H = 0.02

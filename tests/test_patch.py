@@ -1,12 +1,12 @@
 """Patch test: a linear displacement field gives the exact deformation gradient
 at every particle, free surfaces and corners included (the corrected gradient
-of DESIGN §3)."""
+of docs/architecture.md §3.2)."""
 
 import numpy as np
 import pytest
 
 from sphdmg.deck.load import parse_deck
-from sphdmg.simulation import Simulation
+from sphdmg.solver import Simulation
 
 TOL = 1e-10
 
@@ -36,9 +36,9 @@ def _affine(dim, seed=1):
 def test_linear_field_gives_exact_F(dim):
     sim = Simulation(_block(dim))
     A, b = _affine(dim)
-    sim.x[:] = sim.scene.X @ A.T + b
+    sim.state.x[:] = sim.scene.X @ A.T + b
     sim.compute_forces()
-    err = np.abs(sim.F[: sim.scene.n] - A).max()
+    err = np.abs(sim.state.F[: sim.scene.n] - A).max()
     assert err <= TOL, f"max |F - A| = {err:.3e}"
 
 
@@ -52,9 +52,9 @@ def test_linear_field_on_a_sphere_and_a_laminate():
     for deck in (sphere, laminate):
         sim = Simulation(deck)
         A, b = _affine(3, seed=7)
-        sim.x[:] = sim.scene.X @ A.T + b
+        sim.state.x[:] = sim.scene.X @ A.T + b
         sim.compute_forces()
-        assert np.abs(sim.F[: sim.scene.n] - A).max() <= TOL
+        assert np.abs(sim.state.F[: sim.scene.n] - A).max() <= TOL
 
 
 @pytest.mark.parametrize("dim", [2, 3])  # 1D has no rotation
@@ -64,7 +64,7 @@ def test_rigid_motion_is_stress_free(dim):
     t = 0.4
     R = np.eye(3)
     R[:2, :2] = [[np.cos(t), -np.sin(t)], [np.sin(t), np.cos(t)]]
-    sim.x[:] = sim.scene.X @ R.T
+    sim.state.x[:] = sim.scene.X @ R.T
     sim.compute_forces()
-    assert np.abs(sim.sigma).max() < 1e-9 * 1e9
-    assert np.abs(sim.force).max() < 1e-9 * 1e9 * 0.1 ** (dim - 1)
+    assert np.abs(sim.state.sigma).max() < 1e-9 * 1e9
+    assert np.abs(sim.state.force).max() < 1e-9 * 1e9 * 0.1 ** (dim - 1)

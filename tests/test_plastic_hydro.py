@@ -4,7 +4,7 @@ against the formulas it integrates, written out again in numpy."""
 import numpy as np
 import pytest
 
-from sphdmg.analysis.hugoniot import AL6061_T6, PMMA, MieGruneisen
+from oracles.hugoniot import AL6061_T6, PMMA, MieGruneisen
 from sphdmg.materials import plastic_hydro as ph
 
 # a made-up EOS with both curvature terms, which the Al and PMMA rows lack in part
@@ -31,7 +31,7 @@ def _update(F, Fdot, dt, prm, deviator, state):
 @pytest.mark.parametrize("J", [0.8, 0.97, 1.0, 1.03])
 def test_pressure_and_sound_speed_follow_the_eos(eos, J):
     """p = A + B E from the EOS, to round-off, and the sound speed from K = -J dp/dJ
-    at constant E: the analytic derivative of sphdmg.analysis.hugoniot, which the
+    at constant E: the analytic derivative of tests/oracles/hugoniot.py, which the
     update takes as a forward difference over 1e-6 of J (errors up to 1.4e-6)."""
     prm = _params(eos)
     E = 3e7

@@ -1,4 +1,4 @@
-"""Damage laws as plugins (DESIGN §5): the built-ins come through entry points like
+"""Damage laws as plugins (docs/architecture.md §5): the built-ins come through entry points like
 any other; the example plugin (examples/custom_plugin) registered in-process and
 through an entry point; two plugins claiming one name; a plugin that fails to load;
 `sphdmg plugins`.
@@ -156,7 +156,7 @@ def _run_watching_bonds(deck):
     """Run a deck step by step; the stretch of every bond as the damage stage saw it
     (positions do not move between that stage and the end of a step), at the step
     each bond broke, and the largest stretch of target bonds while intact."""
-    from sphdmg.simulation import Simulation
+    from sphdmg.solver import Simulation
 
     sim = Simulation(deck)
     s = sim.scene
@@ -165,16 +165,16 @@ def _run_watching_bonds(deck):
     target = s.body[rows] == s.body_names.index("target")
     at_break, intact_max, first_break = [], -np.inf, None
     while sim.time < deck.time.end * (1 - 1e-12):
-        before = sim.damage >= 1.0
+        before = sim.state.damage >= 1.0
         sim.step(min(sim.stable_dt(), deck.time.end - sim.time))
-        stretch = np.linalg.norm(sim.x[s.neighbours] - sim.x[rows], axis=1) / r0 - 1.0
-        broken = sim.damage >= 1.0
+        stretch = np.linalg.norm(sim.state.x[s.neighbours] - sim.state.x[rows], axis=1) / r0 - 1.0
+        broken = sim.state.damage >= 1.0
         if (broken & ~before).any():
             at_break.append(stretch[broken & ~before])
             if first_break is None:
                 first_break = 0.5 * (s.X[rows, 0] + s.X[s.neighbours, 0])[broken & ~before]
         intact_max = max(intact_max, stretch[target & ~broken].max())
-    assert not (sim.damage[~target] > 0).any()  # the flyer has no damage laws
+    assert not (sim.state.damage[~target] > 0).any()  # the flyer has no damage laws
     return sim, np.concatenate(at_break) if at_break else np.zeros(0), intact_max, first_break
 
 
@@ -182,11 +182,11 @@ def test_example_plugin_breaks_exactly_the_bonds_beyond_the_critical_strain(max_
     critical = _deck()["bodies"]["target"]["damage"]["initiation"]["critical_strain"]
     # with an unreachable limit nothing breaks, and the impact does stretch bonds beyond the example's limit
     sim, at_break, intact_max, _ = _run_watching_bonds(parse_deck(_deck(critical_strain=1.0)))
-    assert len(at_break) == 0 and not (sim.damage > 0).any()
+    assert len(at_break) == 0 and not (sim.state.damage > 0).any()
     assert intact_max > 1.5 * critical
 
     sim, at_break, intact_max, first = _run_watching_bonds(parse_deck(_deck()))
-    assert len(at_break) > 0 and (sim.damage >= 1.0).sum() == len(at_break)
+    assert len(at_break) > 0 and (sim.state.damage >= 1.0).sum() == len(at_break)
     assert at_break.min() >= critical * (1 - 1e-9)  # every broken bond met the criterion when it broke
     assert intact_max < critical * (1 + 1e-9)  # and no intact bond ever did
     # the reflected tension first exceeds the limit mid-target (spall), where the exact solution puts it

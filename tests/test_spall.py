@@ -9,7 +9,10 @@ import pytest
 
 from conftest import deck_from, example, flyer_plate_pair
 from sphdmg.analysis.spall import first_cut
-from sphdmg.simulation import Simulation, run
+from sphdmg.io.recorder import broken_bonds, broken_pairs
+from sphdmg.solver import Simulation, run
+
+pytestmark = pytest.mark.validation  # the lanes: tests/conftest.py
 
 DECK = example("flyer_plate_1d.json")
 
@@ -67,8 +70,8 @@ def test_failure_does_not_hang_on_the_time_step(modes):
 
 
 def test_bonds_break_in_the_target_only_around_the_spall_plane(modes):
-    sim = modes[3].state
-    pairs = sim.broken_pairs()
+    sim = modes[3].simulation
+    pairs = broken_pairs(sim.state, sim.scene)
     x = 0.5 * (sim.scene.X[pairs[:, 0], 0] + sim.scene.X[pairs[:, 1], 0])
     target = sim.scene.body_names.index("target")
     assert np.all(sim.scene.body[pairs[:, 0]] == target)
@@ -111,12 +114,12 @@ def test_3d_column_comes_apart_without_blowing_up(spacing):
     loses bonds; see docs/decisions.md); largest stress at the end 0.5 and 0.44 GPa."""
     _, three = flyer_plate_pair(spacing)
     r = run(deck_from(three), write=False, progress=False)
-    sim = r.state
+    sim = r.simulation
     assert sim.time == pytest.approx(8e-6, rel=1e-9)
-    assert sim.broken_bonds().sum() > 0 and (~sim.supported[: sim.scene.n]).sum() > 0
+    assert broken_bonds(sim.state, sim.scene).sum() > 0 and (~sim.state.supported[: sim.scene.n]).sum() > 0
     total = r.energy["total"]
     assert np.max(np.abs(total / total[0] - 1)) < 0.05
-    assert np.abs(sim.sigma[: sim.scene.n]).max() < 2e9
+    assert np.abs(sim.state.sigma[: sim.scene.n]).max() < 2e9
 
 
 def test_the_visibility_modes_example_overlays_the_five_traces(tmp_path):

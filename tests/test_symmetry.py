@@ -8,7 +8,9 @@ import pytest
 
 from conftest import deck_from, example
 from sphdmg.analysis.elastic_impact import relative_l1
-from sphdmg.simulation import run
+from sphdmg.solver import run
+
+pytestmark = pytest.mark.validation  # the lanes: tests/conftest.py
 
 QUARTER = example("elastic_bar_impact_3d.json")
 
@@ -34,7 +36,7 @@ def test_quarter_model_reproduces_full_model():
               "gauges.axis.at": [0.00025, 0.00025, 0.005], "gauges.edge.at": [0.00175, 0.00075, 0.003]}
     quarter = run(deck_from(QUARTER, **coarse), write=False, progress=False)
     full = run(deck_from(_full_model(QUARTER), **coarse), write=False, progress=False)
-    assert full.state.scene.n == 4 * quarter.state.scene.n
+    assert full.simulation.scene.n == 4 * quarter.simulation.scene.n
     for gauge, quantities in (("axis", ["stress_zz", "velocity_z"]), ("edge", ["stress_zz", "stress_xx", "velocity_x"])):
         for q in quantities:
             diff = _history_difference(quarter, full, q, gauge)
@@ -71,5 +73,5 @@ def test_column_with_four_symmetry_planes_is_uniaxial_strain():
     plateau = 0.5 * 7850 * c * 100.0
     diff = relative_l1(t, s3, s1, plateau, (0.0, (0.005 + 2 * 0.005) / c))
     assert diff < 0.02, f"L1 difference {100 * diff:.2f} % of the plateau"
-    lateral = np.abs(r3.state.v[: r3.state.scene.n, :2]).max()
+    lateral = np.abs(r3.simulation.state.v[: r3.simulation.scene.n, :2]).max()
     assert lateral < 1e-6 * 100.0, f"lateral velocity {lateral:.2e} m/s: the column is not in uniaxial strain"

@@ -5,7 +5,9 @@ import numpy as np
 import pytest
 
 from conftest import deck_from, example
-from sphdmg.simulation import run
+from sphdmg.solver import run
+
+pytestmark = pytest.mark.validation  # the lanes: tests/conftest.py
 
 PUBLISHED = (21.4e-3, 21.7e-3)
 
@@ -13,13 +15,13 @@ PUBLISHED = (21.4e-3, 21.7e-3)
 def final_length(spacing: str) -> float:
     d = deck_from(example("taylor_bar_3d.json"), **{"bodies.bar.spacing": spacing})
     r = run(d, write=False, progress=False)
-    sim = r.state
+    sim = r.simulation
     m = sim.scene.mass
-    mean_velocity = m @ sim.v[: sim.scene.n, 2] / m.sum()
+    mean_velocity = m @ sim.state.v[: sim.scene.n, 2] / m.sum()
     assert abs(mean_velocity) < 0.05 * 227, "the bar has not come to rest (what is left is elastic ringing)"
     # the top face lies half a cell above the top particles
     cell = sim.scene.volume[0] / float(spacing.split()[0]) ** 2 * 1e6
-    return sim.x[: sim.scene.n, 2].max() + 0.5 * cell
+    return sim.state.x[: sim.scene.n, 2].max() + 0.5 * cell
 
 
 @pytest.mark.parametrize("spacing", [pytest.param("0.8 mm", id="coarse"),

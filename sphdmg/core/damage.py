@@ -1,4 +1,4 @@
-"""The damage stage (DESIGN §4): bond quantities and the passes every set of laws
+"""The damage stage (docs/architecture.md §4): bond quantities and the passes every set of laws
 shares. The drivers that call a body's law kernels (initiation and growth,
 visibility) are in `damage_template.py`, compiled per set of laws by `drivers`.
 
@@ -13,12 +13,13 @@ from numba import prange
 
 from .._jit import jit
 from ..hookspecs import Q
+from ..voigt import VOIGT_COLUMN, VOIGT_ROW
 from .kernel import dw_dr
 from .linalg import symmetric_eigen_extremes
 
 Q_SIZE = int(Q.SIZE)
 
-# the bond quantities a law can ask for (DESIGN §4), and the bit of each in the masks
+# the bond quantities a law can ask for (docs/architecture.md §4.2), and the bit of each in the masks
 # the drivers take: a driver picks one of two masks per bond, and picking between flag
 # arrays instead costs a reference count each time (3.5 ns a bond)
 NEEDS = ("traction", "von_mises", "max_principal", "material_stress", "material_direction",
@@ -98,9 +99,9 @@ def _rotated(R, s, a, b):
 
 @jit
 def _rotate_voigt(R, s, out, at):
-    """out[at:at+6] = R s R^T in Voigt order 11 22 33 23 13 12."""
-    out[at], out[at + 1], out[at + 2] = _rotated(R, s, 0, 0), _rotated(R, s, 1, 1), _rotated(R, s, 2, 2)
-    out[at + 3], out[at + 4], out[at + 5] = _rotated(R, s, 1, 2), _rotated(R, s, 0, 2), _rotated(R, s, 0, 1)
+    """out[at:at+6] = R s R^T in Voigt order (sphdmg.voigt: 11 22 33 23 13 12)."""
+    for a in range(6):
+        out[at + a] = _rotated(R, s, VOIGT_ROW[a], VOIGT_COLUMN[a])
 
 
 @jit(inline=True)
@@ -139,7 +140,7 @@ def needs_mask(quantities) -> int:
     return sum(1 << NEEDS.index(q) for q in set(quantities))
 
 
-# Bond quantities for the drivers' bond loop (DESIGN §4). Each is branch-free: numba's
+# Bond quantities for the drivers' bond loop (docs/architecture.md §4.2). Each is branch-free: numba's
 # serial builds keep reference counts on every array an inlined helper takes once the
 # helper branches, 50-100 ns a bond (sphdmg._jit.ThreadedKernel), so the drivers hold
 # the branches on `needs` themselves.

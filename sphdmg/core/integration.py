@@ -7,6 +7,7 @@ import numpy as np
 from numba import prange
 
 from .._jit import jit
+from ..materials.base import INTERNAL_ENERGY
 
 
 @jit(parallel=True)
@@ -34,7 +35,7 @@ def deposit_heat(viscous_heat, dt, rate_form, volume, material_state, n):
     for i in prange(n):
         heat = dt * viscous_heat[i]
         if rate_form[i]:
-            material_state[i, 1] += heat / volume[i]
+            material_state[i, INTERNAL_ENERGY] += heat / volume[i]
         else:
             lost += heat
     return lost

@@ -1,16 +1,28 @@
 """Reference correction L, deformation gradient F and the stress at each particle.
 
+The deformation pass (F, the stress) is compiled per table of material kernels:
+`deformation_pass` below, from deformation_template.py.
+
 Bonds at damage 1 have left the particle: they count neither in L nor in F, so a
 crack face becomes a free surface of the corrected gradient.
 """
 
+from __future__ import annotations
+
+import hashlib
+import importlib.util
+import os
+import sys
+from pathlib import Path
+from types import ModuleType
+
+import numba
 import numpy as np
 from numba import prange
 
-from .._jit import jit
-from ..materials.elastic import svk_stress
-from ..materials.plastic_hydro import update as plastic_hydro_update
-from .linalg import det3, inv3, matmul3, matmul3_bt, symmetric_eigen_extremes
+from .._jit import ThreadedKernel, jit
+from .drivers import _import_path, _scratch_dir, _source_of, cache_dir
+from .linalg import inv3, symmetric_eigen_extremes
 
 # A particle whose correction matrix is this close to singular has lost the
 # support that defines F (too few intact bonds, or all on one line/plane) ...
@@ -54,109 +66,93 @@ def correction(X, volume, offsets, neighbours, damage, gradient_weight, dim, n, 
             Linv[i, :, :] = 0.0
 
 
+# The ids of the built-in models' kernels (sphdmg.materials.kernels of the built-in
+# table): for code that has not moved to Scene.rate_form yet.
 MODEL_ELASTIC, MODEL_PLASTIC_HYDRO = 0, 1
 
-
-ZERO_3X3 = (0.0,) * 9
-
-
-@jit(inline=True)
-def _add_outer(A, u0, u1, u2, g0, g1, g2):
-    """A + u (x) g, a 3x3 held as a 9-tuple (row-major) so that it stays in registers."""
-    return (A[0] + u0 * g0, A[1] + u0 * g1, A[2] + u0 * g2,
-            A[3] + u1 * g0, A[4] + u1 * g1, A[5] + u1 * g2,
-            A[6] + u2 * g0, A[7] + u2 * g1, A[8] + u2 * g2)
+_HERE = Path(__file__).resolve().parent
+TEMPLATE = _HERE / "deformation_template.py"
+_COMPILED_FROM = (TEMPLATE, _HERE / "linalg.py", _HERE.parent / "_jit.py", _HERE.parent / "materials" / "base.py")
+_MATERIALS_LINE = "stress_0 = None  # MATERIALS"
+_DISPATCH_MARK = "  # DISPATCH"
+_loaded: dict[tuple, ModuleType] = {}
 
 
-@jit(inline=True)
-def _bond_sums(x, v, X, volume, offsets, neighbours, damage, gradient_weight, i, with_rate):
-    """sum_j (x_j - x_i) (x) V_j grad W_ij over the intact bonds of row i, and the
-    same with v when `with_rate` (zero otherwise)."""
-    Fx = Fv = ZERO_3X3
-    for k in range(offsets[i], offsets[i + 1]):
-        if damage[k] >= 1.0:
-            continue
-        j = neighbours[k]
-        s = volume[j] * gradient_weight[k]
-        g0, g1, g2 = s * (X[j, 0] - X[i, 0]), s * (X[j, 1] - X[i, 1]), s * (X[j, 2] - X[i, 2])
-        Fx = _add_outer(Fx, x[j, 0] - x[i, 0], x[j, 1] - x[i, 1], x[j, 2] - x[i, 2], g0, g1, g2)
-        if with_rate:
-            Fv = _add_outer(Fv, v[j, 0] - v[i, 0], v[j, 1] - v[i, 1], v[j, 2] - v[i, 2], g0, g1, g2)
-    return Fx, Fv
+def _dispatch(line: str, n: int) -> str:
+    """The DISPATCH line as one branch per kernel: the last id first, kernel 0 the
+    `else` (with the two built-in kernels, the chain this pass was written with)."""
+    line = line[: -len(_DISPATCH_MARK)]
+    indent = line[: len(line) - len(line.lstrip())]
+    if n == 1:
+        return line
+    branches = []
+    for k in range(n - 1, 0, -1):
+        branches.append(f"{indent}{'if' if k == n - 1 else 'elif'} model[mat] == {k}:")
+        branches.append(f"    {line.replace('stress_0(', f'stress_{k}(')}")
+    return "\n".join(branches + [f"{indent}else:", f"    {line}"])
 
 
-@jit(inline=True)
-def _store(A, out):
-    for a in range(3):
-        for b in range(3):
-            out[a, b] = A[3 * a + b]
+def _source(kernels: tuple, importable: bool) -> str:
+    text = TEMPLATE.read_text()
+    if importable:
+        header = "\n".join(f"from {m} import {name} as stress_{k}"
+                           for k, (m, name) in enumerate(_import_path(kernel) for kernel in kernels))
+    else:
+        header = " = ".join(f"stress_{k}" for k in range(len(kernels))) + " = None  # set after loading"
+    text = text.replace(_MATERIALS_LINE, header)
+    lines = text.split("\n")
+    at = next(k for k, line in enumerate(lines) if line.endswith(_DISPATCH_MARK))
+    lines[at] = _dispatch(lines[at], len(kernels))
+    return "\n".join(lines)
 
 
-# Particles per task of the parallel particle loops: each task allocates its 3x3
-# scratch once. numba puts every small array on the heap, and the 7-8 a material
-# update used per particle cost about as much as the particle's bond loop.
-CHUNK = 64
+def deformation_pass(kernels: tuple | None = None) -> ThreadedKernel:
+    """`deformation_and_stress` for a table's stress kernels (a Scene's `stress_kernels`;
+    by default those of the material table of this process): a copy of
+    deformation_template.py that imports them, cached on disk as the damage drivers
+    are (core.drivers), under a name hashed from everything it compiles from."""
+    if kernels is None:
+        from ..materials import kernels as table_kernels
+        from ..materials import models
+
+        kernels = table_kernels(models())
+    kernels = tuple(kernels)
+    if kernels in _loaded:
+        return _loaded[kernels].deformation_and_stress
+    importable = all(_import_path(k) is not None for k in kernels)
+    source = _source(kernels, importable)
+    digest = hashlib.sha1(source.encode())
+    for path in _COMPILED_FROM:
+        digest.update(path.read_bytes())
+    for k in kernels:
+        digest.update(_source_of(k))
+    digest.update(f"{numba.__version__} {sys.version}".encode())
+    key = digest.hexdigest()[:16]
+    if not importable:  # the same source may then hold other kernels: one copy per set of objects
+        key += "_" + "_".join(f"{id(k):x}" for k in kernels)
+    name = f"sphdmg_deformation_{key}"
+    module = sys.modules.get(name)
+    if module is None:
+        folder = cache_dir() if importable else _scratch_dir()
+        path = folder / f"{name}.py"
+        if not path.exists() or path.read_text() != source:
+            folder.mkdir(parents=True, exist_ok=True)
+            temporary = path.with_suffix(f".{os.getpid()}.tmp")
+            temporary.write_text(source)
+            temporary.replace(path)  # atomic: two processes may generate the same copy
+        spec = importlib.util.spec_from_file_location(name, path)
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[name] = module
+        spec.loader.exec_module(module)
+        if not importable:  # numba reads globals when it compiles, on the first call
+            for k, kernel in enumerate(kernels):
+                setattr(module, f"stress_{k}", kernel)
+    _loaded[kernels] = module
+    return module.deformation_and_stress
 
 
-@jit(parallel=True)
-def deformation_and_stress(x, v, X, volume, offsets, neighbours, damage, gradient_weight, dim, n, dt, Linv, supported,
-                           material, model, stiffness, params, axes, rate_from_velocities,
-                           F, J, M, sigma, deviator, state, stored_energy, sound_speed, need_rate):
-    """F_i (and its rate when a rate-form material needs it), J_i, Cauchy sigma_i,
-    M_i = P_i Linv_i (what the force pass needs) and the energy stored per
-    reference volume (elastic strain energy, or internal energy), for every real
-    particle. Writes row i only.
-
-    The rate is the change of F over the step, (F - F_last) / dt: the drift moved
-    every particle, ghosts included, by dt times the velocity the rate would sum,
-    so on the same bonds and L^-1 the two are one sum, and the difference skips a
-    second pass over the bonds. A row in `rate_from_velocities` (its bond set or
-    L^-1 changed since F_last, or it has none) sums the velocities instead; the
-    pass clears the flag."""
-    for chunk in prange((n + CHUNK - 1) // CHUNK):
-        work = np.empty((10, 3, 3))
-        Fr, Fdot, P, Fnew, material_work = work[0], work[1], work[2], work[3], work[4:]
-        for i in range(chunk * CHUNK, min(n, (chunk + 1) * CHUNK)):
-            # at dt 0 (setup, restore) the material update reads no rate
-            sum_velocities = need_rate and dt > 0.0 and rate_from_velocities[i]
-            # two inlined copies of one loop, each with `with_rate` fixed: one loop that
-            # tests it inside ran the plain sum 6 % slower
-            if sum_velocities:
-                Fx, Fv = _bond_sums(x, v, X, volume, offsets, neighbours, damage, gradient_weight, i, True)
-                _store(Fv, Fr)
-                matmul3_bt(Fr, Linv[i], Fdot)
-            else:
-                Fx, Fv = _bond_sums(x, v, X, volume, offsets, neighbours, damage, gradient_weight, i, False)
-            rate_from_velocities[i] = False
-            _store(Fx, Fr)
-            matmul3_bt(Fr, Linv[i], Fnew)
-            for a in range(dim, 3):
-                Fnew[a, a] = 1.0
-            Fi = F[i]
-            if need_rate and dt > 0.0 and not sum_velocities:
-                inv_dt = 1.0 / dt
-                for a in range(3):
-                    for b in range(3):
-                        Fdot[a, b] = (Fnew[a, b] - Fi[a, b]) * inv_dt
-            for a in range(3):
-                for b in range(3):
-                    Fi[a, b] = Fnew[a, b]
-            J[i] = det3(Fi)
-            if not supported[i] or J[i] <= 0.0:
-                # no support (or a mapping turned inside out across a crack), no stress:
-                # the particle still moves and still touches. Element by element: a
-                # slice is an array view, whose reference count the serial build keeps
-                for a in range(3):
-                    for b in range(3):
-                        M[i, a, b] = 0.0
-                        sigma[i, a, b] = 0.0
-                stored_energy[i] = 0.0
-                continue
-            mat = material[i]
-            if model[mat] == MODEL_PLASTIC_HYDRO:
-                stored_energy[i] = plastic_hydro_update(Fi, Fdot, dt, params[mat], deviator[i], state[i], sigma[i], P,
-                                                        material_work)
-                sound_speed[i] = state[i, 4]
-            else:
-                stored_energy[i] = svk_stress(Fi, axes[i], stiffness[mat], P, sigma[i], material_work)
-            matmul3(P, Linv[i], M[i])
+def __getattr__(name):
+    # `kinematics.deformation_and_stress`: the pass for the material table of this process
+    if name == "deformation_and_stress":
+        return deformation_pass()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -1,9 +1,11 @@
-"""The deck model with the damage laws the registry holds.
+"""The deck model with the material models and damage laws the registry holds.
 
-The base models (`models.Deck`) know no damage law; here a body gains a
-``damage`` block whose ``initiation``, ``growth`` and ``visibility`` are
-discriminated unions (by ``law`` / ``rule``) over the registered configs.
-Built per set of registered laws, never by mutating the base models.
+The base models (`models.Deck`) know no material model and no damage law; here
+``materials`` becomes the discriminated union (by ``model``) of the material
+table's configs (sphdmg.materials), and a body gains a ``damage`` block whose
+``initiation``, ``growth`` and ``visibility`` are discriminated unions (by
+``law`` / ``rule``) over the registered configs. Built per set of registered
+models and laws, never by mutating the base models.
 """
 
 from __future__ import annotations
@@ -30,7 +32,14 @@ def deck_model(registry: Registry | None = None) -> type[m.Deck]:
     registry = registry or get_registry()
     key = tuple((kind, tuple(sorted((n, id(e.law.config)) for n, e in registry.laws(kind).items())))
                 for kind in _TAG)
+    key += (("materials", tuple((n, id(x.config)) for n, x in registry.materials().items())),)
     return _deck_model(key, registry)
+
+
+def _materials(registry: Registry):
+    configs = [model.config for model in registry.materials().values()]
+    union = configs[0] if len(configs) == 1 else Annotated[Union[tuple(configs)], Field(discriminator="model")]
+    return dict[str, union], Field(min_length=1)
 
 
 @functools.lru_cache(maxsize=8)
@@ -41,10 +50,11 @@ def _deck_model(key, registry: Registry) -> type[m.Deck]:
             continue
         union = _union(registry, kind)
         fields[kind] = (union | None, Field(None, description=f"{kind} law")) if kind == "visibility" else (union, ...)
+    materials = _materials(registry)
     if "initiation" not in fields or "growth" not in fields:
-        return m.Deck
-    damage = create_model("Damage", __base__=m.Model, __doc__="Damage on the bonds of a body (DESIGN §4).",
-                          **fields)
+        return create_model("Deck", __base__=m.Deck, materials=materials)
+    damage = create_model("Damage", __base__=m.Model,
+                          __doc__="Damage on the bonds of a body (docs/architecture.md §4).", **fields)
     body = create_model("Body", __base__=m.Body,
                         damage=(damage | None, Field(None, description="damage laws of this body's bonds")))
-    return create_model("Deck", __base__=m.Deck, bodies=(dict[str, body], Field(min_length=1)))
+    return create_model("Deck", __base__=m.Deck, materials=materials, bodies=(dict[str, body], Field(min_length=1)))

@@ -69,6 +69,7 @@ def _vector_issues(deck: m.Deck) -> list[tuple[str, str]]:
 
 
 def cross_check(deck: m.Deck, base_dir: Path) -> list[tuple[str, str]]:
+    from ..materials import models as material_models
     from ..setup.geometry import contains, smallest_extent
 
     issues = _vector_issues(deck)
@@ -76,6 +77,8 @@ def cross_check(deck: m.Deck, base_dir: Path) -> list[tuple[str, str]]:
         return issues  # shapes are wrong: the geometric checks below would only repeat it
     dim = deck.dimension
     materials = ", ".join(deck.materials)
+    table = material_models()
+    with_axes = " or ".join(name for name, model in table.items() if model.needs_axes)
     bodies = ", ".join(deck.bodies)
 
     for name, body in deck.bodies.items():
@@ -86,9 +89,9 @@ def cross_check(deck: m.Deck, base_dir: Path) -> list[tuple[str, str]]:
         extent = smallest_extent(body.geometry, dim)
         if body.spacing > extent:
             issues.append((f"{p}.spacing", f"{body.spacing:g} m is larger than the body (smallest extent {extent:g} m)"))
-        orthotropic = isinstance(material, m.OrthotropicElastic)
+        orthotropic = material is not None and table[material.model].needs_axes
         if isinstance(body.geometry, m.Laminate) and material is not None and not orthotropic:
-            issues.append((f"{p}.material", f"a laminate needs an orthotropic_elastic material, '{body.material}' is {material.model}"))
+            issues.append((f"{p}.material", f"a laminate needs an {with_axes} material, '{body.material}' is {material.model}"))
         if orthotropic and body.axes is None and not isinstance(body.geometry, m.Laminate):
             issues.append((f"{p}.axes", f"material '{body.material}' is orthotropic: give the material axes a and b"))
         issues += _damage_issues(p, body)

@@ -28,6 +28,7 @@ from pydantic import (
 )
 from pydantic_core import PydanticCustomError
 
+from ..voigt import STRESS_QUANTITIES
 from .units import QUANTITY_PATTERN, SI_UNIT, UnitError, to_si
 
 
@@ -121,82 +122,15 @@ class Viscosity(Model):
 
 # ---------------------------------------------------------------- materials
 
-
-class LinearElastic(Model):
-    """Isotropic St Venant-Kirchhoff."""
-
-    model: Literal["linear_elastic"]
-    density: PositiveDensity
-    youngs_modulus: PositivePressure
-    poisson_ratio: Real = Field(gt=-1.0, lt=0.5)
-    notes: str | None = None
+# A material's config lives with its model, in sphdmg.materials (or a plugin):
+# deck.assemble gives `Deck.materials` the union of the configs the material table
+# holds. Here a material is any object with a `model`, so that the base models
+# import no material.
 
 
-class OrthotropicElastic(Model):
-    """St Venant-Kirchhoff in the material axes a, b, c of a body or ply."""
-
-    model: Literal["orthotropic_elastic"]
-    density: PositiveDensity
-    e1: PositivePressure
-    e2: PositivePressure
-    e3: PositivePressure
-    g12: PositivePressure
-    g13: PositivePressure
-    g23: PositivePressure
-    nu12: Real
-    nu13: Real
-    nu23: Real
-    notes: str | None = None
-
-    @model_validator(mode="after")
-    def _positive_definite(self):
-        from ..materials.elastic import orthotropic_stiffness
-
-        eig = np.linalg.eigvalsh(orthotropic_stiffness(self))
-        if not np.all(eig > 0):
-            raise PydanticCustomError(
-                "orthotropic", "the engineering constants give a stiffness that is not positive definite (check nu12, nu13, nu23)"
-            )
-        return self
-
-
-class MieGruneisenEOS(Model):
-    """Mie-Grueneisen in Steinberg's form: Us = C0 + S1 up + S2 up^2/Us + S3 up^3/Us^2,
-    Grueneisen gamma0 with first-order volume correction b."""
-
-    type: Literal["mie_gruneisen"]
-    c0: quantity("velocity", gt=0)
-    s1: Real = 0.0
-    s2: Real = 0.0
-    s3: Real = 0.0
-    gamma0: Real = 0.0
-    b: Real = 0.0
-
-
-class LinearEOS(Model):
-    """p = K (1/J - 1): a linear pressure for tests."""
-
-    type: Literal["linear"]
-    bulk_modulus: PositivePressure
-
-
-EOSModel = Annotated[Union[MieGruneisenEOS, LinearEOS], Field(discriminator="type")]
-
-
-class ElasticPlasticHydro(Model):
-    """J2 plasticity with radial return and linear hardening (Jaumann rate for the
-    deviator) over an equation of state for the pressure."""
-
-    model: Literal["elastic_plastic_hydro"]
-    density: PositiveDensity
-    shear_modulus: PositivePressure
-    yield_stress: quantity("pressure", ge=0) = Field(description="initial yield stress Y0 (0: no deviatoric strength)")
-    hardening_modulus: quantity("pressure", ge=0) = 0.0
-    eos: EOSModel
-    notes: str | None = None
-
-
-Material = Annotated[Union[LinearElastic, OrthotropicElastic, ElasticPlasticHydro], Field(discriminator="model")]
+class AnyMaterial(Model):
+    model_config = ConfigDict(extra="allow")
+    model: str
 
 
 # ---------------------------------------------------------------- geometry
@@ -355,11 +289,11 @@ class Contact(Model):
     stiffness_factor: Real = Field(1.0, gt=0, description="penalty stiffness relative to one spacing of the softer body")
 
 
-GaugeQuantity = Literal[
-    "stress_xx", "stress_yy", "stress_zz", "stress_yz", "stress_xz", "stress_xy",
+GaugeQuantity = Literal[(  # the stress components in sphdmg.voigt's order
+    *STRESS_QUANTITIES,
     "velocity_x", "velocity_y", "velocity_z",
     "displacement_x", "displacement_y", "displacement_z",
-]  # fmt: skip
+)]  # fmt: skip
 
 
 class Gauge(Model):
@@ -384,7 +318,7 @@ class Deck(Model):
     time: Time
     hourglass: Hourglass = Hourglass()
     viscosity: Viscosity | None = Field(None, description="artificial viscosity; off when absent")
-    materials: dict[str, Material] = Field(min_length=1)
+    materials: dict[str, AnyMaterial] = Field(min_length=1)
     bodies: dict[str, Body] = Field(min_length=1)
     boundaries: list[Boundary] = []
     contact: list[Contact] = []

@@ -2,18 +2,63 @@
 
 Both models are the same law, S = C : E with E the Green-Lagrange strain, written
 in the material axes of the particle: isotropic bodies simply have C isotropic
-(and any axes). The 6x6 stiffness uses Voigt order 11, 22, 33, 23, 13, 12 with
-engineering shear strains.
+(and any axes). The 6x6 stiffness uses the Voigt order of sphdmg.voigt (11, 22,
+33, 23, 13, 12) with engineering shear strains.
 """
 
+from typing import Literal
+
 import numpy as np
+from pydantic import Field, model_validator
+from pydantic_core import PydanticCustomError
 
 from .._jit import jit
 from ..core.linalg import det3, matmul3, matmul3_at, matmul3_bt
+from ..deck.models import Model, PositiveDensity, PositivePressure, Real
+from ..voigt import VOIGT_COLUMN, VOIGT_ROW
+from .base import MaterialModel
 
 
-# Voigt index -> tensor (row, column), order 11 22 33 23 13 12
-VOIGT_ROW, VOIGT_COLUMN = (0, 1, 2, 1, 0, 0), (0, 1, 2, 2, 2, 1)
+# ---------------------------------------------------------------- deck
+
+
+class LinearElastic(Model):
+    """Isotropic St Venant-Kirchhoff."""
+
+    model: Literal["linear_elastic"]
+    density: PositiveDensity
+    youngs_modulus: PositivePressure
+    poisson_ratio: Real = Field(gt=-1.0, lt=0.5)
+    notes: str | None = None
+
+
+class OrthotropicElastic(Model):
+    """St Venant-Kirchhoff in the material axes a, b, c of a body or ply."""
+
+    model: Literal["orthotropic_elastic"]
+    density: PositiveDensity
+    e1: PositivePressure
+    e2: PositivePressure
+    e3: PositivePressure
+    g12: PositivePressure
+    g13: PositivePressure
+    g23: PositivePressure
+    nu12: Real
+    nu13: Real
+    nu23: Real
+    notes: str | None = None
+
+    @model_validator(mode="after")
+    def _positive_definite(self):
+        eig = np.linalg.eigvalsh(orthotropic_stiffness(self))
+        if not np.all(eig > 0):
+            raise PydanticCustomError(
+                "orthotropic", "the engineering constants give a stiffness that is not positive definite (check nu12, nu13, nu23)"
+            )
+        return self
+
+
+# ---------------------------------------------------------------- stiffness
 
 
 def isotropic_stiffness(youngs_modulus: float, poisson_ratio: float) -> np.ndarray:
@@ -76,3 +121,23 @@ def svk_stress(F, R, C, P_out, sigma_out, work):
         for b in range(3):
             sigma_out[a, b] /= J
     return energy
+
+
+@jit(inline=True)
+def stress(i, mat, F, Fdot, dt, axes, stiffness, params, deviator, state, sigma, sound_speed, P, work):
+    """The deformation pass's call (materials.base.MaterialModel.kernel)."""
+    return svk_stress(F, axes[i], stiffness[mat], P, sigma[i], work)
+
+
+def _orthotropic_modulus(m) -> float:
+    # one scalar per particle scales the hourglass springs of every direction
+    return (m.e1 * m.e2 * m.e3) ** (1.0 / 3.0)
+
+
+MODELS = (
+    MaterialModel("linear_elastic", LinearElastic, stress,
+                  stiffness=lambda m: isotropic_stiffness(m.youngs_modulus, m.poisson_ratio),
+                  hourglass_modulus=lambda m: m.youngs_modulus),
+    MaterialModel("orthotropic_elastic", OrthotropicElastic, stress, stiffness=orthotropic_stiffness,
+                  hourglass_modulus=_orthotropic_modulus, needs_axes=True),
+)

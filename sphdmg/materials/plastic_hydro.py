@@ -16,10 +16,57 @@ Parameters are packed in one float64 row per material (see PARAMS).
 
 from __future__ import annotations
 
+from typing import Annotated, Literal, Union
+
 import numpy as np
+from pydantic import Field
 
 from .._jit import jit
 from ..core.linalg import inv3, matmul3, matmul3_bt
+from ..deck.models import Model, PositiveDensity, PositivePressure, Real, quantity
+from .base import INTERNAL_ENERGY, PLASTIC_STRAIN, PRESSURE, SOUND_SPEED, VOLUME_RATIO, MaterialModel
+from .elastic import isotropic_stiffness
+
+# ---------------------------------------------------------------- deck
+
+
+class MieGruneisenEOS(Model):
+    """Mie-Grueneisen in Steinberg's form: Us = C0 + S1 up + S2 up^2/Us + S3 up^3/Us^2,
+    Grueneisen gamma0 with first-order volume correction b."""
+
+    type: Literal["mie_gruneisen"]
+    c0: quantity("velocity", gt=0)
+    s1: Real = 0.0
+    s2: Real = 0.0
+    s3: Real = 0.0
+    gamma0: Real = 0.0
+    b: Real = 0.0
+
+
+class LinearEOS(Model):
+    """p = K (1/J - 1): a linear pressure for tests."""
+
+    type: Literal["linear"]
+    bulk_modulus: PositivePressure
+
+
+EOSModel = Annotated[Union[MieGruneisenEOS, LinearEOS], Field(discriminator="type")]
+
+
+class ElasticPlasticHydro(Model):
+    """J2 plasticity with radial return and linear hardening (Jaumann rate for the
+    deviator) over an equation of state for the pressure."""
+
+    model: Literal["elastic_plastic_hydro"]
+    density: PositiveDensity
+    shear_modulus: PositivePressure
+    yield_stress: quantity("pressure", ge=0) = Field(description="initial yield stress Y0 (0: no deviatoric strength)")
+    hardening_modulus: quantity("pressure", ge=0) = 0.0
+    eos: EOSModel
+    notes: str | None = None
+
+
+# ---------------------------------------------------------------- parameters
 
 # column of each parameter in a material's row
 RHO0, SHEAR, YIELD, HARDENING, EOS, C0, S1, S2, S3, GAMMA0, B, BULK = range(12)
@@ -93,12 +140,12 @@ def _advance(J, Finv, Fdot, dt, prm, s, state, l):
     # radial return to sqrt(3/2 s:s) = Y0 + H eps_p
     ss = n00 * n00 + n11 * n11 + n22 * n22 + 2.0 * (n01 * n01 + n02 * n02 + n12 * n12)
     equivalent = np.sqrt(1.5 * ss)
-    Y = prm[YIELD] + prm[HARDENING] * state[0]
+    Y = prm[YIELD] + prm[HARDENING] * state[PLASTIC_STRAIN]
     if equivalent > Y:
         dep = (equivalent - Y) / (3.0 * G + prm[HARDENING])
         scale = (Y + prm[HARDENING] * dep) / equivalent
         n00, n11, n22, n01, n02, n12 = n00 * scale, n11 * scale, n22 * scale, n01 * scale, n02 * scale, n12 * scale
-        state[0] += dep
+        state[PLASTIC_STRAIN] += dep
     s[0, 0], s[1, 1], s[2, 2] = n00, n11, n22
     s[0, 1] = s[1, 0] = n01
     s[0, 2] = s[2, 0] = n02
@@ -109,17 +156,17 @@ def _advance(J, Finv, Fdot, dt, prm, s, state, l):
                       + 2.0 * ((o01 + n01) * d01 + (o02 + n02) * d02 + (o12 + n12) * d12))
     dev_work *= J * dt
     A, B = eos_terms(J, prm)
-    dJ = J - state[3]
-    E = (state[1] + dev_work - 0.5 * (state[2] + A) * dJ) / (1.0 + 0.5 * B * dJ)
+    dJ = J - state[VOLUME_RATIO]
+    E = (state[INTERNAL_ENERGY] + dev_work - 0.5 * (state[PRESSURE] + A) * dJ) / (1.0 + 0.5 * B * dJ)
     p = A + B * E
-    state[1], state[2], state[3] = E, p, J
+    state[INTERNAL_ENERGY], state[PRESSURE], state[VOLUME_RATIO] = E, p, J
     # sound speed for the time step and the viscosity: (K + 4/3 G) / rho, K = -J dp/dJ.
     # A forward difference, off by about 1e-6: the analytic slope is no faster, and
     # the time step it changes by that much moves the 1D spall (docs/decisions.md)
     h = 1e-6
     A2, B2 = eos_terms(J * (1.0 + h), prm)
     K = -((A2 + B2 * E) - p) / h
-    state[4] = np.sqrt((max(K, 0.0) + 4.0 / 3.0 * G) * J / prm[RHO0])
+    state[SOUND_SPEED] = np.sqrt((max(K, 0.0) + 4.0 / 3.0 * G) * J / prm[RHO0])
 
 
 # Inlined into the deformation pass: called, the row views it takes cost as much as
@@ -127,8 +174,8 @@ def _advance(J, Finv, Fdot, dt, prm, s, state, l):
 @jit(inline=True)
 def update(F, Fdot, dt, prm, s, state, sigma_out, P_out, work):
     """Advance particle stress over dt. `s` (3x3 deviator) is updated in place;
-    state = [plastic strain, internal energy E per ref volume, pressure, J of the
-    last update, sound speed]. Writes Cauchy sigma and first Piola-Kirchhoff P.
+    state is the particle's row of material_state (materials.base: plastic strain,
+    internal energy E per ref volume, pressure, J of the last update, sound speed). Writes Cauchy sigma and first Piola-Kirchhoff P.
     `work` is caller-owned (>= 2, 3, 3) scratch, so that a particle loop allocates nothing.
 
     dt = 0 (setup, restore) advances nothing and rebuilds sigma and P from the state
@@ -138,7 +185,7 @@ def update(F, Fdot, dt, prm, s, state, sigma_out, P_out, work):
     J = inv3(F, Finv)
     if dt > 0.0:
         _advance(J, Finv, Fdot, dt, prm, s, state, work[1])
-    p = state[2]
+    p = state[PRESSURE]
     for a in range(3):
         for b in range(3):
             sigma_out[a, b] = s[a, b] - (p if a == b else 0.0)
@@ -147,4 +194,27 @@ def update(F, Fdot, dt, prm, s, state, sigma_out, P_out, work):
     for a in range(3):
         for b in range(3):
             P_out[a, b] *= J
-    return state[1]
+    return state[INTERNAL_ENERGY]
+
+
+@jit(inline=True)
+def stress(i, mat, F, Fdot, dt, axes, stiffness, params, deviator, state, sigma, sound_speed, P, work):
+    """The deformation pass's call (materials.base.MaterialModel.kernel)."""
+    energy = update(F, Fdot, dt, params[mat], deviator[i], state[i], sigma[i], P, work)
+    sound_speed[i] = state[i, SOUND_SPEED]
+    return energy
+
+
+def initial_stiffness(material) -> np.ndarray:
+    """The isotropic stiffness of the initial elastic response, K from the EOS."""
+    K, G = bulk_modulus(material), material.shear_modulus
+    return isotropic_stiffness(9.0 * K * G / (3.0 * K + G), (3.0 * K - 2.0 * G) / (2.0 * (3.0 * K + G)))
+
+
+def youngs_modulus(material) -> float:
+    K, G = bulk_modulus(material), material.shear_modulus
+    return 9.0 * K * G / (3.0 * K + G)
+
+
+MODELS = (MaterialModel("elastic_plastic_hydro", ElasticPlasticHydro, stress, stiffness=initial_stiffness,
+                        hourglass_modulus=youngs_modulus, parameters=pack, rate_form=True),)

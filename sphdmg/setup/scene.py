@@ -15,9 +15,8 @@ import numpy as np
 from ..deck import models as m
 from ..deck.load import DeckError
 from ..core.kernel import reference_bond_weights
-from ..core.kinematics import MODEL_ELASTIC, MODEL_PLASTIC_HYDRO
-from ..materials import plastic_hydro
-from ..materials.elastic import isotropic_stiffness, orthotropic_stiffness
+from ..materials import kernels as material_kernels
+from ..materials import models as material_models
 from . import geometry as geo
 from .neighbours import reference_bonds, pair_slabs, reverse_bonds
 
@@ -44,8 +43,10 @@ class Scene:
     velocity: np.ndarray  # (n, 3) initial
     material: np.ndarray  # (n_total,) index into stiffness
     stiffness: np.ndarray  # (n_materials, 6, 6) in material axes
-    model: np.ndarray  # (n_materials,) MODEL_ELASTIC or MODEL_PLASTIC_HYDRO
-    params: np.ndarray  # (n_materials, N_PARAMS) rate-form material parameters
+    model: np.ndarray  # (n_materials,) int64, the index of the material's kernel in `stress_kernels`
+    params: np.ndarray  # (n_materials, longest row) the models' parameter rows (MaterialModel.parameters)
+    rate_form: np.ndarray  # (n_materials,) bool, the model keeps material_state (MaterialModel.rate_form)
+    stress_kernels: tuple  # the material table's kernels, which the deformation pass dispatches on (core.kinematics)
     axes: np.ndarray  # (n_total, 3, 3) rows a, b, c
     wave_speed: np.ndarray  # (n_total,) largest longitudinal speed of the material
     density: np.ndarray  # (n_total,) reference density
@@ -79,26 +80,15 @@ class Scene:
         return len(self.neighbours)
 
 
-def _material_data(material) -> tuple[np.ndarray, float, float, float]:
+def _material_data(model, material) -> tuple[np.ndarray, float, float, float]:
     """(stiffness C, density, longitudinal wave speed bound, hourglass modulus).
 
     For a rate-form material C is the isotropic stiffness of its initial elastic
     response (K from the EOS, G): it gives the wave speed and the contact and
     hourglass moduli, not the stress."""
-    if isinstance(material, m.ElasticPlasticHydro):
-        K, G = plastic_hydro.bulk_modulus(material), material.shear_modulus
-        E = 9.0 * K * G / (3.0 * K + G)
-        C = isotropic_stiffness(E, (3.0 * K - 2.0 * G) / (2.0 * (3.0 * K + G)))
-        modulus = E
-    elif isinstance(material, m.LinearElastic):
-        C = isotropic_stiffness(material.youngs_modulus, material.poisson_ratio)
-        modulus = material.youngs_modulus
-    else:
-        C = orthotropic_stiffness(material)
-        # one scalar per particle scales the hourglass springs of every direction
-        modulus = (material.e1 * material.e2 * material.e3) ** (1.0 / 3.0)
+    C = model.stiffness(material)
     c = np.sqrt(np.max(np.diag(C)[:3]) / material.density)
-    return C, material.density, c, modulus
+    return C, material.density, c, model.hourglass_modulus(material)
 
 
 def _initial_velocity(body: m.Body, X: np.ndarray, dim: int) -> np.ndarray:
@@ -134,7 +124,9 @@ def build_scene(deck: m.Deck) -> Scene:
     dim = deck.dimension
     names = list(deck.bodies)
     material_names = list(deck.materials)
-    mat_data = [_material_data(deck.materials[k]) for k in material_names]
+    table = material_models()
+    models = [table[deck.materials[k].model] for k in material_names]
+    mat_data = [_material_data(x, deck.materials[k]) for x, k in zip(models, material_names)]
 
     X, V, H, B, MAT, AX, VEL = [], [], [], [], [], [], []
     for b, name in enumerate(names):
@@ -184,10 +176,13 @@ def build_scene(deck: m.Deck) -> Scene:
 
     stiffness = np.array([d[0] for d in mat_data])
     materials = [deck.materials[k] for k in material_names]
-    model = np.array([MODEL_PLASTIC_HYDRO if isinstance(x, m.ElasticPlasticHydro) else MODEL_ELASTIC for x in materials],
-                     np.int64)
-    params = np.array([plastic_hydro.pack(x) if isinstance(x, m.ElasticPlasticHydro) else
-                       np.zeros(plastic_hydro.N_PARAMS) for x in materials])
+    stress_kernels = material_kernels(table)
+    model = np.array([stress_kernels.index(x.kernel) for x in models], np.int64)
+    rows = [np.asarray(x.parameters(y), float) for x, y in zip(models, materials)]
+    params = np.zeros((len(rows), max(len(r) for r in rows)))
+    for k, r in enumerate(rows):
+        params[k, : len(r)] = r
+    rate_form = np.array([x.rate_form for x in models], bool)
     wave = np.array([d[2] for d in mat_data])[material]
     hg_modulus = np.array([d[3] for d in mat_data])[material]
 
@@ -195,7 +190,8 @@ def build_scene(deck: m.Deck) -> Scene:
     contact = _contact(deck, names, body_id, volume, mass, mat_data, material_names)
     gauges = _gauges(deck, X[:n], body_id[:n], names)
     return Scene(dim=dim, n=n, body_names=names, X=np.ascontiguousarray(X), volume=volume, h=h, body=body_id,
-                 mass=mass, velocity=velocity, material=material, stiffness=stiffness, model=model, params=params, axes=np.ascontiguousarray(axes),
+                 mass=mass, velocity=velocity, material=material, stiffness=stiffness, model=model, params=params,
+                 rate_form=rate_form, stress_kernels=stress_kernels, axes=np.ascontiguousarray(axes),
                  wave_speed=wave, density=density[material], hourglass_modulus=hg_modulus, offsets=offsets, neighbours=neighbours, reverse=reverse,
                  upper=upper, slab_width=slab_width,
                  gradient_weight=gradient_weight, hourglass_weight=hourglass_weight,

@@ -1,4 +1,4 @@
-"""`sphdmg compare`: one deck in several variants, side by side (DESIGN §6).
+"""`sphdmg compare`: one deck in several variants, side by side (docs/architecture.md §6.1).
 
 Each `--vary PATH=V1,V2,...` is one axis of variants, and the variants are every
 combination of the axes: `--vary bodies.target.damage.visibility.mode=1,2,3` runs
@@ -69,7 +69,7 @@ def compare(deck_path, variants: dict[str, list[str]], output_dir, overrides: li
     `io.plot.plot_gauges`. `annotate(rows)` may add columns before the table is
     saved and printed. The table and the plot are named `<deck>_<name>`."""
     from ..io.plot import plot_gauges
-    from ..simulation import RunError, run
+    from ..solver import RunError, run
 
     deck_path = Path(deck_path)
     out = Path(output_dir)

@@ -690,7 +690,7 @@ def spall_plane_estimate(material: Material, window: Material, v_impact: float,
 
 # --------------------------------------------------------------------------- the paper's flyer plate
 
-#: Al 6061-T6, MATERIALS.md (Steinberg EOS; G0, Y0 of Steinberg-Guinan).
+#: Al 6061-T6, docs/architecture.md §8.3 (Steinberg EOS; G0, Y0 of Steinberg-Guinan).
 AL6061_T6 = Material("Al 6061-T6", MieGruneisen(2703.0, 5240.0, 1.40, 0.0, 0.0, 1.97, 0.48), 27.6e9, 0.29e9)
 #: PMMA, Steinberg's "Lucite" fit, G 2.3 GPa, Y0 = 0 (hydrodynamic).
 PMMA = Material("PMMA (Steinberg)", MieGruneisen(1182.0, 2180.0, 2.088, -1.124, 0.0, 0.85, 0.0), 2.3e9, 0.0)
@@ -726,7 +726,7 @@ class FlyerPlateFacts:
     details: dict = field(default_factory=dict, repr=False)
 
     def table(self) -> str:
-        """The facts beside DESIGN.md §8's numbers."""
+        """The facts beside the numbers of docs/architecture.md §8.2."""
         g, us, mm = 1e-9, 1e6, 1e3
         rows = [
             ("interface velocity, hydro / strength [m/s]", f"{self.up_hydro:.3f} / {self.up:.3f}", None, None),

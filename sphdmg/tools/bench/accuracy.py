@@ -109,7 +109,7 @@ def _error(problem: str, deck, result) -> float:
         from ...analysis.elastic_impact import ElasticImpact, longitudinal_speed, relative_l1
 
         g = result.gauges["mid"]
-        sc = result.state.scene
+        sc = result.simulation.scene
         depth = sc.X[sc.gauges[0].particle, 0]
         m = deck.materials["steel"]
         exact = ElasticImpact(m.density, longitudinal_speed(m.youngs_modulus, m.poisson_ratio, m.density),
@@ -138,7 +138,7 @@ def _error(problem: str, deck, result) -> float:
 def measure(problem: str, resolution: str, option: str) -> Point:
     """One run; a run shorter than a second is repeated and its median time kept,
     since a few milliseconds of noise would reorder the front."""
-    from ...simulation import run
+    from ...solver import run
 
     overrides = _spacing_overrides(problem, RESOLUTIONS[problem][resolution]) + OPTIONS[problem][option]
     deck = _load(problem, overrides)

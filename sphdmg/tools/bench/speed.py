@@ -181,25 +181,25 @@ def _array_bytes(*objects) -> int:
 
 def _time_steps(deck_data: dict, steps: int) -> dict:
     from ...deck.load import parse_deck
-    from ...simulation import Simulation
+    from ...solver import Simulation
 
     deck = parse_deck(deck_data)
     sim = Simulation(deck, profile=True)
     for _ in range(3):  # the first steps still compile
         sim.step(sim.stable_dt())
     sim.profile.clear()
-    start = sim._last_tick = time.perf_counter()
+    start = sim.clock.last_tick = time.perf_counter()
     for _ in range(steps):
         sim.step(sim.stable_dt())
-    sim._clock("other")
+    sim.clock("other")
     wall = time.perf_counter() - start
     s = sim.scene
     total = sum(sim.profile.values()) or 1.0
     return {"particles": s.n, "ghosts": s.n_total - s.n, "bonds": s.n_bonds, "steps": steps, "wall_s": wall,
             "particle_steps_per_s": s.n * steps / wall, "bond_updates_per_s": s.n_bonds * steps / wall,
-            "bytes_per_particle": _array_bytes(sim, s, *sim.damage_laws) / s.n, "peak_rss_mb": _peak_rss() / 2**20,
+            "bytes_per_particle": _array_bytes(sim.state, s, sim.contact, sim.deformation, sim.forces, *sim.damage_laws) / s.n, "peak_rss_mb": _peak_rss() / 2**20,
             "stage_share": {k: v / total for k, v in sorted(sim.profile.items(), key=lambda kv: -kv[1])},
-            "damaging_bonds": int(sim.damaging.sum()) if sim.damage_laws else 0}
+            "damaging_bonds": int(sim.state.damaging.sum()) if sim.damage_laws else 0}
 
 
 def child(spec_path: str):
