@@ -168,7 +168,7 @@ def register_materials(register: Callable) -> None:
     Called once when the registry loads. Call ``register(MaterialModel(...))``
     (sphdmg.materials.base) for each model: its deck config, its stress kernel
     ``stress(i, mat, F, Fdot, dt, axes, stiffness, params, deviator, state, sigma,
-    sound_speed, P, work) -> float``, a module-level ``@jit(inline=True)`` function
+    sound_speed, stored_energy, P, work)``, a module-level ``@jit(inline=True)`` function
     that the deformation pass compiles in, and how a deck material becomes its
     stiffness and parameter row.
     """

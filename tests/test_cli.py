@@ -7,8 +7,11 @@ import sys
 
 import h5py
 import numpy as np
+import pytest
 
 from conftest import EXAMPLES
+
+pytestmark = pytest.mark.validation  # the lanes: tests/conftest.py
 
 
 def sphdmg(*args, cwd=None):

@@ -6,6 +6,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from sphdmg.core.damage import needs_mask
 from sphdmg.core.drivers import drivers
@@ -33,6 +34,7 @@ def _probe():
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
+@pytest.mark.validation
 def test_a_second_process_loads_the_driver_from_the_cache():
     first, second = _probe(), _probe()
     assert first["file"] == second["file"]
@@ -50,6 +52,7 @@ def test_one_module_per_set_of_laws():
     assert drivers(crit, grow) is not drivers(crit, now)
 
 
+@pytest.mark.validation
 def test_kernels_defined_in_a_function_still_drive_damage():
     @jit
     def always(q, params):

@@ -15,6 +15,8 @@ from oracles.hugoniot import (
     compression, flyer_plate_facts, impedance_match, release, riemann, shock, transmission,
 )
 
+pytestmark = pytest.mark.validation  # the lanes: tests/conftest.py
+
 GPA = 1e9
 US = 1e-6
 COPPER = Material("Cu OFHC", MieGruneisen(8930.0, 3940.0, 1.489, 0.0, 0.0, 2.02, 0.47), 47.7e9, 0.12e9)

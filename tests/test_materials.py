@@ -60,7 +60,7 @@ def test_the_dispatch_has_one_branch_per_kernel(count):
     compile(source, "deformation", "exec")
     for k in range(1, count):
         assert f"if model[mat] == {k}:" in source or f"elif model[mat] == {k}:" in source
-    assert source.count("stored_energy[i] = stress_") == count
+    assert [source.count(f"stress_{k}(i, mat,") for k in range(count)] == [1] * count
     assert ("else:\n" in source.split("mat = material[i]")[1].split("matmul3(P")[0]) == (count > 1)
 
 
@@ -78,13 +78,13 @@ class ScaledElastic(Model):
 
 
 @jit(inline=True)
-def scaled_stress(i, mat, F, Fdot, dt, axes, stiffness, params, deviator, state, sigma, sound_speed, P, work):
-    energy = svk_stress(F, axes[i], stiffness[mat], P, sigma[i], work)
+def scaled_stress(i, mat, F, Fdot, dt, axes, stiffness, params, deviator, state, sigma, sound_speed, stored_energy, P,
+                  work):
+    stored_energy[i] = params[mat, 0] * svk_stress(F, axes[i], stiffness[mat], P, sigma[i], work)
     for a in range(3):
         for b in range(3):
             sigma[i, a, b] *= params[mat, 0]
             P[a, b] *= params[mat, 0]
-    return energy * params[mat, 0]
 
 
 SCALED = MaterialModel("scaled_elastic", ScaledElastic, scaled_stress,

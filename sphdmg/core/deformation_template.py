@@ -117,5 +117,5 @@ def deformation_and_stress(x, v, X, volume, offsets, neighbours, damage, gradien
                 stored_energy[i] = 0.0
                 continue
             mat = material[i]
-            stored_energy[i] = stress_0(i, mat, Fi, Fdot, dt, axes, stiffness, params, deviator, state, sigma, sound_speed, P, material_work)  # DISPATCH
+            stress_0(i, mat, Fi, Fdot, dt, axes, stiffness, params, deviator, state, sigma, sound_speed, stored_energy, P, material_work)  # DISPATCH
             matmul3(P, Linv[i], M[i])

@@ -20,7 +20,7 @@ import numba
 import numpy as np
 from numba import prange
 
-from .._jit import ThreadedKernel, jit
+from .._jit import _SOURCES, ThreadedKernel, jit
 from .drivers import _import_path, _scratch_dir, _source_of, cache_dir
 from .linalg import inv3, symmetric_eigen_extremes
 
@@ -133,7 +133,10 @@ def deformation_pass(kernels: tuple | None = None) -> ThreadedKernel:
     name = f"sphdmg_deformation_{key}"
     module = sys.modules.get(name)
     if module is None:
-        folder = cache_dir() if importable else _scratch_dir()
+        # a folder of its own per version of the sources: numba's cache of a copy is
+        # emptied when other sources stamped its folder (_jit.clear_if_stale), and two
+        # checkouts run in turn would otherwise recompile this, the largest kernel, each time
+        folder = cache_dir() / f"deformation_{_SOURCES[:12]}" if importable else _scratch_dir()
         path = folder / f"{name}.py"
         if not path.exists() or path.read_text() != source:
             folder.mkdir(parents=True, exist_ok=True)

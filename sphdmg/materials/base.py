@@ -51,7 +51,7 @@ class MaterialModel:
         ``@jit(inline=True)`` function, the same for every model,
 
         ``stress(i, mat, F, Fdot, dt, axes, stiffness, params, deviator, state,
-        sigma, sound_speed, P, work) -> float``
+        sigma, sound_speed, stored_energy, P, work) -> None``
 
         for real particle ``i`` of material ``mat``: F its deformation gradient,
         Fdot its rate (rate-form models only; anything else otherwise), dt the
@@ -59,10 +59,12 @@ class MaterialModel:
         the state as it is). The arrays are whole (``axes[i]``, ``stiffness[mat]``,
         ``params[mat]``, ``deviator[i]``, ``state[i]`` are the particle's, its
         material's), so a model that reads one pays nothing for the others. It
-        writes the Cauchy stress ``sigma[i]`` and the first Piola-Kirchhoff
-        stress into the 3x3 scratch ``P``, may update ``deviator[i]``,
-        ``state[i]`` and ``sound_speed[i]``, and returns the energy it stores per
-        reference volume. ``work`` is (6, 3, 3) scratch of the caller's.
+        writes the Cauchy stress ``sigma[i]``, the first Piola-Kirchhoff stress
+        into the 3x3 scratch ``P`` and the energy it stores per reference volume
+        into ``stored_energy[i]`` (the kernel writes it, rather than returning
+        it, so that the built-in models compile to the same code as the pass
+        that called them by name), and may update ``deviator[i]``, ``state[i]``
+        and ``sound_speed[i]``. ``work`` is (6, 3, 3) scratch of the caller's.
         Models that share a kernel (isotropic and orthotropic elasticity)
         share its branch in the pass.
     stiffness

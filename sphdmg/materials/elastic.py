@@ -124,9 +124,9 @@ def svk_stress(F, R, C, P_out, sigma_out, work):
 
 
 @jit(inline=True)
-def stress(i, mat, F, Fdot, dt, axes, stiffness, params, deviator, state, sigma, sound_speed, P, work):
+def stress(i, mat, F, Fdot, dt, axes, stiffness, params, deviator, state, sigma, sound_speed, stored_energy, P, work):
     """The deformation pass's call (materials.base.MaterialModel.kernel)."""
-    return svk_stress(F, axes[i], stiffness[mat], P, sigma[i], work)
+    stored_energy[i] = svk_stress(F, axes[i], stiffness[mat], P, sigma[i], work)
 
 
 def _orthotropic_modulus(m) -> float:

@@ -198,11 +198,10 @@ def update(F, Fdot, dt, prm, s, state, sigma_out, P_out, work):
 
 
 @jit(inline=True)
-def stress(i, mat, F, Fdot, dt, axes, stiffness, params, deviator, state, sigma, sound_speed, P, work):
+def stress(i, mat, F, Fdot, dt, axes, stiffness, params, deviator, state, sigma, sound_speed, stored_energy, P, work):
     """The deformation pass's call (materials.base.MaterialModel.kernel)."""
-    energy = update(F, Fdot, dt, params[mat], deviator[i], state[i], sigma[i], P, work)
+    stored_energy[i] = update(F, Fdot, dt, params[mat], deviator[i], state[i], sigma[i], P, work)
     sound_speed[i] = state[i, SOUND_SPEED]
-    return energy
 
 
 def initial_stiffness(material) -> np.ndarray:
