@@ -82,13 +82,11 @@ def cracking_block():
         "contact": [{"bodies": ["block", "slab"]}], "output": {"file": "threads.h5"}})
 
 
-LANES = ("unit", "validation", "slow")  # pyproject.toml registers them; README: the command for each
-
-
-@pytest.hookimpl(tryfirst=True)  # before `-m` picks a lane
+@pytest.hookimpl(tryfirst=True)  # before `-m` picks a lane (pyproject.toml registers them; README: a command each)
 def pytest_collection_modifyitems(items):
     """Every test in exactly one lane: `slow` if it (or its parameter) is marked so, else
-    `validation` if its module is (``pytestmark = pytest.mark.validation``), else `unit`.
+    `validation` if it or its module is (``pytestmark = pytest.mark.validation``: whole
+    runs, subprocesses, fresh compilations), else `unit`, which must stay under a minute.
     A slow test of a validation module is in the slow lane only, so a module's lane mark
     moves from the module onto each of its tests."""
     lanes = []

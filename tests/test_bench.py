@@ -12,7 +12,7 @@ def _bench(tmp_path, *args):
                           capture_output=True, text=True)
 
 
-@pytest.mark.validation
+@pytest.mark.validation  # `sphdmg bench` in a subprocess
 def test_bench_reports_consistent_figures(tmp_path):
     out = _bench(tmp_path, "--sizes", "4", "--threads", "1", "--steps", "2", "--only", "throughput,damage_cost")
     assert out.returncode == 0, out.stderr
@@ -28,7 +28,7 @@ def test_bench_reports_consistent_figures(tmp_path):
     assert "damage stage" in out.stdout
 
 
-@pytest.mark.validation
+@pytest.mark.validation  # `sphdmg bench` in subprocesses
 def test_bench_bad_options_exit_2(tmp_path):
     out = _bench(tmp_path, "--sizes", "ten")
     assert out.returncode == 2

@@ -44,7 +44,7 @@ def test_gauge_distance_is_the_mean_gap_per_peak():
     assert gauge_distance((t, a), (t, a + 0.05)) == pytest.approx(0.05)
 
 
-@pytest.mark.validation
+@pytest.mark.validation  # runs every variant
 def test_compare_runs_each_variant_and_writes_table_and_plot(tmp_path, capsys):
     code = cli.main(["compare", str(EXAMPLES / "elastic_bar_impact_1d.json"), "--vary", "bodies.flyer.velocity=[50],[100]",
                      "--set", "time.end=2 us", "-o", str(tmp_path), "--quiet"])
@@ -88,7 +88,7 @@ def test_sweep_divides_every_spacing_and_reads_orders_from_the_distances():
     assert [r.get("order") for r in rows] == [pytest.approx(2.0), pytest.approx(2.0), None, None]
 
 
-@pytest.mark.validation
+@pytest.mark.validation  # runs every resolution
 def test_sweep_runs_the_deck_at_each_resolution(tmp_path):
     code = cli.main(["sweep", str(EXAMPLES / "elastic_bar_impact_1d.json"), "--refine", "1,2,4", "--quiet",
                      "--set", "time.end=2.8 us", "--set", "bodies.flyer.spacing=2e-4", "--set", "bodies.target.spacing=2e-4",

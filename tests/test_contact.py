@@ -18,7 +18,7 @@ def _contact_only(sim, pairs):
     return force, energy, touching
 
 
-@pytest.mark.validation
+@pytest.mark.validation  # the cracking block, stepped
 @pytest.mark.parametrize("cracking", [True, False], ids=["bonds fail", "bodies move"])
 def test_the_kept_pair_list_gives_the_forces_of_a_fresh_search(cracking):
     deck = cracking_block()

@@ -43,7 +43,7 @@ def _axis_bond_opening_length(dim):
     raise AssertionError("no axis bond")
 
 
-@pytest.mark.validation
+@pytest.mark.validation  # runs in 1D, 2D and 3D
 def test_void_opening_is_the_same_length_in_1d_2d_and_3d():
     """dV / Q.AREA for the same volumetric strain is the same opening whatever the
     dimension, so Cochran-Banner's w_crit is one number for 1D and 3D decks."""
@@ -224,7 +224,7 @@ def _with_and_without_screen(deck, end, count_calls):
     return runs, calls
 
 
-@pytest.mark.validation
+@pytest.mark.validation  # two whole runs, compared
 @pytest.mark.parametrize("scene", ["flyer plate 1D", "cracking block 3D"])
 def test_skipping_rows_that_cannot_initiate_changes_nothing(scene):
     """The 1D flyer plate spalls late, after most rows have been skipped in

@@ -118,7 +118,7 @@ def bad_deck_runs(tmp_path_factory):
         return {case: (*runs[case], future.result()) for case, future in futures.items()}
 
 
-@pytest.mark.validation
+@pytest.mark.validation  # a `sphdmg validate` process per deck
 @pytest.mark.parametrize("case, lines", [(c[0], c[2]) for c in BAD_DECKS], ids=[c[0] for c in BAD_DECKS])
 def test_bad_deck_cli(bad_deck_runs, case, lines):
     folder, path, result = bad_deck_runs[case]
@@ -331,7 +331,7 @@ def example_decks() -> list[Path]:
     return sorted(p for p in EXAMPLES.rglob("*.json") if "custom_plugin" not in p.relative_to(EXAMPLES).parts)
 
 
-@pytest.mark.validation
+@pytest.mark.validation  # a `sphdmg validate` process per example
 @pytest.mark.parametrize("path", example_decks(), ids=lambda p: str(p.relative_to(EXAMPLES)))
 def test_example_validates(tmp_path, path):
     result = _cli("validate", path, cwd=tmp_path)

@@ -34,7 +34,7 @@ def _probe():
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-@pytest.mark.validation
+@pytest.mark.validation  # two fresh processes
 def test_a_second_process_loads_the_driver_from_the_cache():
     first, second = _probe(), _probe()
     assert first["file"] == second["file"]
@@ -52,7 +52,7 @@ def test_one_module_per_set_of_laws():
     assert drivers(crit, grow) is not drivers(crit, now)
 
 
-@pytest.mark.validation
+@pytest.mark.validation  # compiles a driver afresh
 def test_kernels_defined_in_a_function_still_drive_damage():
     @jit
     def always(q, params):

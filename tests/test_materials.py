@@ -131,6 +131,7 @@ def _stress(scene, kernel):
     return sigma[:n], energy
 
 
+@pytest.mark.validation  # compiles the deformation pass for a table of three kernels
 def test_a_plugin_model_is_one_registration_away(scaled_plugin):
     with pytest.raises(DeckError, match="'elastic_plastic_hydro', 'scaled_elastic'"):  # the deck knows it
         _bar({"model": "rubber", "density": 1000})

@@ -178,7 +178,7 @@ def _run_watching_bonds(deck):
     return sim, np.concatenate(at_break) if at_break else np.zeros(0), intact_max, first_break
 
 
-@pytest.mark.validation
+@pytest.mark.validation  # whole runs
 def test_example_plugin_breaks_exactly_the_bonds_beyond_the_critical_strain(max_strain):
     critical = _deck()["bodies"]["target"]["damage"]["initiation"]["critical_strain"]
     # with an unreachable limit nothing breaks, and the impact does stretch bonds beyond the example's limit
@@ -194,7 +194,7 @@ def test_example_plugin_breaks_exactly_the_bonds_beyond_the_critical_strain(max_
     assert np.all(np.abs(first - 0.005) < 5e-4)
 
 
-@pytest.mark.validation
+@pytest.mark.validation  # a whole run
 def test_example_deck_runs_from_the_command_line(max_strain, tmp_path, capsys):
     out = tmp_path / "bar.h5"
     assert cli.main(["run", str(DECK), "-o", str(out), "--quiet"]) == 0, capsys.readouterr().err
@@ -225,7 +225,7 @@ def test_example_plugin_through_an_entry_point(tmp_path, monkeypatch):
 # ---------------------------------------------------------------- plugins that contradict or fail
 
 
-@pytest.mark.validation
+@pytest.mark.validation  # `sphdmg` in a subprocess
 def test_two_plugins_with_one_law_name_is_an_error_naming_both(tmp_path, monkeypatch):
     _distribution(tmp_path, "twin-a", "1.0", {"twin_a": "twin_a"}, {"twin_a.py": TWIN})
     _distribution(tmp_path, "twin-b", "2.0", {"twin_b": "twin_b"}, {"twin_b.py": TWIN})
@@ -271,7 +271,7 @@ def test_a_plugin_that_fails_is_reported_and_the_others_work(tmp_path, monkeypat
 # ---------------------------------------------------------------- the command line
 
 
-@pytest.mark.validation
+@pytest.mark.validation  # `sphdmg plugins` in a subprocess
 def test_cli_plugins_lists_laws_with_units():
     r = _sphdmg("plugins")
     assert r.returncode == 0, r.stderr
@@ -284,7 +284,7 @@ def test_cli_plugins_lists_laws_with_units():
     assert any(line.split()[:2] == ["neighbour_shadow", "visibility"] for line in lines)
 
 
-@pytest.mark.validation
+@pytest.mark.validation  # `sphdmg plugins` in a subprocess
 def test_cli_plugins_shows_an_entry_point_plugin_and_broken_ones(tmp_path):
     _custom_distribution(tmp_path)
     _distribution(tmp_path, "broken-laws", "0.3", {"broken": "broken_laws"},

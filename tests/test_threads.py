@@ -20,7 +20,7 @@ def _steps(serial_builds, threads, count=40):
         numba.set_num_threads(before)
 
 
-@pytest.mark.validation
+@pytest.mark.validation  # the cracking block, stepped twice
 @pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="numba has one thread here")
 def test_the_threaded_builds_step_alike_on_one_thread_and_two():
     one, two = _steps(False, 1), _steps(False, 2)
@@ -30,7 +30,7 @@ def test_the_threaded_builds_step_alike_on_one_thread_and_two():
         assert np.array_equal(getattr(one.state, name), getattr(two.state, name)), name
 
 
-@pytest.mark.validation
+@pytest.mark.validation  # the cracking block, stepped twice
 def test_the_serial_builds_step_as_the_threaded_ones_to_round_off():
     """The force pass is SLP-vectorised (sphdmg._jit, `superword`), and LLVM packs the
     serial loop and the threaded one's outlined body differently: a multiply-add

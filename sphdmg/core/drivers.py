@@ -72,19 +72,31 @@ def drivers(criterion, growth, rule=None) -> ModuleType:
         if rule is None:
             header += "\nrule = None"
     source = TEMPLATE.read_text().replace(_LAWS_LINE, header)
+    folder = cache_dir() if importable else _scratch_dir()
+    module = generated_module("sphdmg_damage_driver", source, _COMPILED_FROM, kernels.items(), importable, folder)
+    if not importable:  # numba reads globals when it compiles, on the first call
+        module.criterion, module.growth, module.rule = module.inlined(criterion), module.inlined(growth), rule
+    return module
+
+
+def generated_module(prefix: str, source: str, compiled_from, kernels, importable: bool, folder: Path) -> ModuleType:
+    """The module generated from `source` (a template with its kernels' imports filled in),
+    written to `folder` and imported under `prefix` and a hash of everything it compiles
+    from: the source, the files in `compiled_from`, the kernels' own source files
+    ((role, kernel) pairs), numba and Python. Kernels that cannot be imported by name
+    get one copy per set of objects, whose globals the caller sets."""
     digest = hashlib.sha1(source.encode())
-    for path in _COMPILED_FROM:
+    for path in compiled_from:
         digest.update(path.read_bytes())
-    for role, k in kernels.items():
-        digest.update(role.encode() + (_source_of(k) if k is not None else b"-"))
+    for role, k in kernels:
+        digest.update(str(role).encode() + (_source_of(k) if k is not None else b"-"))
     digest.update(f"{numba.__version__} {sys.version}".encode())
     key = digest.hexdigest()[:16]
     if not importable:  # the same source may then hold other kernels: one copy per set of objects
-        key += "_" + "_".join(f"{id(k):x}" for k in kernels.values())
-    name = f"sphdmg_damage_driver_{key}"
+        key += "_" + "_".join(f"{id(k):x}" for _, k in kernels)
+    name = f"{prefix}_{key}"
     if name in _loaded:
         return _loaded[name]
-    folder = cache_dir() if importable else _scratch_dir()
     path = folder / f"{name}.py"
     if not path.exists() or path.read_text() != source:
         folder.mkdir(parents=True, exist_ok=True)
@@ -95,8 +107,6 @@ def drivers(criterion, growth, rule=None) -> ModuleType:
     module = importlib.util.module_from_spec(spec)
     sys.modules[name] = module
     spec.loader.exec_module(module)
-    if not importable:  # numba reads globals when it compiles, on the first call
-        module.criterion, module.growth, module.rule = module.inlined(criterion), module.inlined(growth), rule
     _loaded[name] = module
     return module
 

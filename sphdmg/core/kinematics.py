@@ -9,19 +9,14 @@ crack face becomes a free surface of the corrected gradient.
 
 from __future__ import annotations
 
-import hashlib
-import importlib.util
-import os
-import sys
 from pathlib import Path
 from types import ModuleType
 
-import numba
 import numpy as np
 from numba import prange
 
 from .._jit import _SOURCES, ThreadedKernel, jit
-from .drivers import _import_path, _scratch_dir, _source_of, cache_dir
+from .drivers import _import_path, _scratch_dir, cache_dir, generated_module
 from .linalg import inv3, symmetric_eigen_extremes
 
 # A particle whose correction matrix is this close to singular has lost the
@@ -120,36 +115,15 @@ def deformation_pass(kernels: tuple | None = None) -> ThreadedKernel:
     if kernels in _loaded:
         return _loaded[kernels].deformation_and_stress
     importable = all(_import_path(k) is not None for k in kernels)
-    source = _source(kernels, importable)
-    digest = hashlib.sha1(source.encode())
-    for path in _COMPILED_FROM:
-        digest.update(path.read_bytes())
-    for k in kernels:
-        digest.update(_source_of(k))
-    digest.update(f"{numba.__version__} {sys.version}".encode())
-    key = digest.hexdigest()[:16]
-    if not importable:  # the same source may then hold other kernels: one copy per set of objects
-        key += "_" + "_".join(f"{id(k):x}" for k in kernels)
-    name = f"sphdmg_deformation_{key}"
-    module = sys.modules.get(name)
-    if module is None:
-        # a folder of its own per version of the sources: numba's cache of a copy is
-        # emptied when other sources stamped its folder (_jit.clear_if_stale), and two
-        # checkouts run in turn would otherwise recompile this, the largest kernel, each time
-        folder = cache_dir() / f"deformation_{_SOURCES[:12]}" if importable else _scratch_dir()
-        path = folder / f"{name}.py"
-        if not path.exists() or path.read_text() != source:
-            folder.mkdir(parents=True, exist_ok=True)
-            temporary = path.with_suffix(f".{os.getpid()}.tmp")
-            temporary.write_text(source)
-            temporary.replace(path)  # atomic: two processes may generate the same copy
-        spec = importlib.util.spec_from_file_location(name, path)
-        module = importlib.util.module_from_spec(spec)
-        sys.modules[name] = module
-        spec.loader.exec_module(module)
-        if not importable:  # numba reads globals when it compiles, on the first call
-            for k, kernel in enumerate(kernels):
-                setattr(module, f"stress_{k}", kernel)
+    # a folder of its own per version of the sources: numba's cache of a copy is
+    # emptied when other sources stamped its folder (_jit.clear_if_stale), and two
+    # checkouts run in turn would otherwise recompile this, the largest kernel, each time
+    folder = cache_dir() / f"deformation_{_SOURCES[:12]}" if importable else _scratch_dir()
+    module = generated_module("sphdmg_deformation", _source(kernels, importable), _COMPILED_FROM,
+                              [(None, k) for k in kernels], importable, folder)
+    if not importable:  # numba reads globals when it compiles, on the first call
+        for k, kernel in enumerate(kernels):
+            setattr(module, f"stress_{k}", kernel)
     _loaded[kernels] = module
     return module.deformation_and_stress
 

@@ -22,10 +22,11 @@ import numba
 from .._jit import SERIAL_BELOW_BONDS, ThreadedKernel
 from ..core import boundaries, contact, damage, forces, integration, kinematics
 
-# every kernel the step calls, by the name the stages call it
+# every kernel the step calls, by the name the stages call it; the kernels generated for
+# a scene's laws and materials (core.drivers, core.kinematics.deformation_pass) are built
+# by the stage that calls them, with Backend.build
 STEP_KERNELS = {
     "correction": kinematics.correction,
-    "deformation_and_stress": kinematics.deformation_and_stress,
     "bond_forces": forces.bond_forces,
     "mirror_kinematics": boundaries.mirror_kinematics,
     "mirror_tensor": boundaries.mirror_tensor,

@@ -44,7 +44,7 @@ FIELDS = (
     Field("damage", BONDS, persistent=True, doc="bond damage, 1 = broken"),
     Field("deviator", PARTICLES, (3, 3), persistent=True, doc="stress deviator of rate-form materials"),
     Field("material_state", PARTICLES, ("material_state",), persistent=True, initial=_material_state,
-          doc="per-particle state of the material model (columns: materials.plastic_hydro)"),
+          doc="per-particle state of the material model (columns: materials.base)"),
     Field("damaging", BONDS, dtype=np.bool_, persistent=True, feature=DAMAGE, doc="bond past initiation"),
     Field("bond_state", BONDS, ("bond_state",), persistent=True, feature=DAMAGE, doc="damage laws' state per bond"),
     # ------------------------------------------------------------ derived

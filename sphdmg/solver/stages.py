@@ -22,7 +22,7 @@ import numpy as np
 
 from ..core.contact import SKIN, contact_pairs
 from ..core.damage import lattice_area_scale
-from ..core.kinematics import MODEL_PLASTIC_HYDRO
+from ..core.kinematics import deformation_pass
 from ..materials.base import SOUND_SPEED
 
 
@@ -89,8 +89,9 @@ class DeformationAndStress:
 
     def __init__(self, scene, state, backend):
         self.scene, self.state = scene, state
-        self._kernel = backend.deformation_and_stress
-        self.rate_form = scene.model[scene.material[: scene.n]] == MODEL_PLASTIC_HYDRO
+        # the pass compiled with the stress updates of the scene's material models
+        self._kernel = backend.build(deformation_pass(scene.stress_kernels))
+        self.rate_form = scene.rate_form[scene.material[: scene.n]]
         self.need_rate = bool(self.rate_form.any())
 
     def run(self, dt: float):
