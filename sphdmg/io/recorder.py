@@ -81,8 +81,10 @@ class Recorder:
         for k in self.energy_keys:
             self.energy[k].append(time if k == "time" else getattr(ledger, k))
 
-    def snapshot(self, state, checkpoint_attrs: dict):
-        """A snapshot of the state, and the checkpoint and histories up to it."""
+    def snapshot(self, state, checkpoint):
+        """A snapshot of the state, and the checkpoint and histories up to it.
+        `checkpoint()` makes the state's persistent fields what a restart needs and
+        returns the checkpoint's attributes; without a file it is not called."""
         if self.writer is None:
             return
         s, w = self.scene, self.writer
@@ -91,7 +93,7 @@ class Recorder:
                          s.body[: s.n], extra={"displacement": x - s.X[: s.n], "broken_bonds": broken_bonds(state, s)})
         if self.damage:
             w.write_broken_bonds(broken_pairs(state, s), state.time)
-        w.write_state_checkpoint(state, checkpoint_attrs)
+        w.write_state_checkpoint(state, checkpoint())
         w.write_gauges(self.gauge_arrays())
         w.write_energy(self.energy_arrays())
 

@@ -101,7 +101,7 @@ def _loop(sim: Simulation, recorder, params: RunParameters, e0: float | None, re
         recorder.sample_gauges(state)
         sample_energy()
         e0 = sim.ledger.total
-        recorder.snapshot(state, sim.checkpoint())
+        recorder.snapshot(state, sim.checkpoint)
         next_snapshot = every
     bar = Progress(end, stream=stream, min_seconds=2.0 if progress else float("inf"))
     status = "completed"
@@ -115,7 +115,7 @@ def _loop(sim: Simulation, recorder, params: RunParameters, e0: float | None, re
                 sim.check_finite()
             clock("other")
             if state.time >= next_snapshot * (1 - 1e-9):
-                recorder.snapshot(state, sim.checkpoint())
+                recorder.snapshot(state, sim.checkpoint)
                 next_snapshot += every
                 clock("output")
             bar.update(state.time, state.step)
@@ -128,7 +128,7 @@ def _loop(sim: Simulation, recorder, params: RunParameters, e0: float | None, re
         bar.close()
         if status != "completed":
             sample_energy()
-            recorder.snapshot(state, sim.checkpoint())  # keep the state the run reached
+            recorder.snapshot(state, sim.checkpoint)  # keep the state the run reached
         summary = _summary(sim, status, e0, wallclock.perf_counter() - started, threads_used)
         recorder.close(summary)
     return summary
