@@ -43,7 +43,6 @@ def _axis_bond_opening_length(dim):
     raise AssertionError("no axis bond")
 
 
-@pytest.mark.validation  # runs in 1D, 2D and 3D
 def test_void_opening_is_the_same_length_in_1d_2d_and_3d():
     """dV / Q.AREA for the same volumetric strain is the same opening whatever the
     dimension, so Cochran-Banner's w_crit is one number for 1D and 3D decks."""

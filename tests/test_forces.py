@@ -5,7 +5,6 @@ compiled with LLVM's SLP vectoriser (sphdmg._jit, `superword`), which numba leav
 off by default after miscompilations: this comparison is also the guard against one."""
 
 import numpy as np
-import pytest
 
 from conftest import deck_from, example
 from sphdmg.core.forces import bond_forces
@@ -87,7 +86,6 @@ def _row_sums(sim):
     return (per_row(intact[:, None] * t + q + p), per_row(q), per_row(0.5 * c * approach), per_row(w[:, None] * t))
 
 
-@pytest.mark.validation  # the numpy sums on a 3D body take seconds
 def test_each_pair_once_gives_the_per_row_sums_of_every_force_part():
     assert bond_forces.superword
     sim = _disturbed_bar()

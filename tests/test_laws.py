@@ -308,7 +308,6 @@ def test_chang_chang_modes_combine_by_maximum_on_their_own_sides():
     assert kernel(cc_row([-0.6, -0.8, 0], **both), p) == 0.0
 
 
-@pytest.mark.validation  # a scene stepped through the damage stage
 def test_chang_chang_in_the_damage_stage_owner_and_symmetrisation():
     """The core fills q for Chang-Chang with i's stress rotated into i's axes and
     the reference bond direction in i's axes; only the bond of i on the fibre's
@@ -346,7 +345,6 @@ def test_chang_chang_in_the_damage_stage_owner_and_symmetrisation():
     assert damaging.tolist() == [True, False]  # the owner stays recorded
 
 
-@pytest.mark.validation  # a scene stepped through the damage stage
 def test_visibility_runs_for_bonds_broken_by_their_reverse():
     """1D bar, Chang-Chang + immediate + neighbour_shadow mode 1. Only particle 5
     reaches the fibre criterion: it breaks its +a bonds 5->6 and 5->7, and the
