@@ -97,9 +97,6 @@ class State:
             elif f.initial:
                 array[...] = f.initial
 
-    def field(self, name: str) -> Field:
-        return next(f for f in self.fields if f.name == name)
-
     def has(self, name: str) -> bool:
         """Whether the scene uses this field (it has rows)."""
         return len(getattr(self, name)) > 0
@@ -132,6 +129,3 @@ class State:
             target[...] = source
             loaded.add(f.name)
         return loaded
-
-    def arrays(self) -> dict[str, np.ndarray]:
-        return {f.name: getattr(self, f.name) for f in self.fields}

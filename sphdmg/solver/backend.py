@@ -54,11 +54,14 @@ class Backend:
     for the threaded ones, `threads` or (None) numba's as it is."""
 
     def __init__(self, serial: bool, threads: int | None = None):
-        self.name = "serial" if serial else "threaded"
         self.serial = serial
         self.threads = 1 if serial else threads
         for name, kernel in STEP_KERNELS.items():
             setattr(self, name, self.build(kernel))
+
+    @property
+    def name(self) -> str:
+        return "serial" if self.serial else "threaded"
 
     def build(self, kernel):
         """This backend's build of any kernel (a plain jitted one has only one)."""

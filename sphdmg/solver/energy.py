@@ -12,6 +12,8 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from ..materials.base import INTERNAL_ENERGY
+
 # the terms a checkpoint keeps: the rest is measured from the state
 ACCUMULATED = ("hourglass", "viscous", "damage", "boundary_work")
 
@@ -39,8 +41,6 @@ class EnergyLedger:
         self.kinetic = 0.5 * float(np.einsum("i,ij,ij->", scene.mass, state.v[:n], state.v[:n]))
         elastic = ~rate_form
         self.strain = float(scene.volume[:n][elastic] @ state.stored_energy[elastic])
-        from ..materials.base import INTERNAL_ENERGY
-
         self.internal = float(scene.volume[:n][rate_form] @ state.material_state[rate_form, INTERNAL_ENERGY])
         self.contact = float(np.sum(state.contact_energy[:n]))
         return self

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..materials.base import N_STATE, SOUND_SPEED, VOLUME_RATIO
 from ..state import BONDS, PARTICLES, WITH_GHOSTS, Field, Sizes
 
 # features a scene may use
@@ -20,8 +21,6 @@ AREA = "bond area"  # a law reads the interaction area
 
 
 def _material_state(state, scene):
-    from ..materials.base import SOUND_SPEED, VOLUME_RATIO
-
     initial = np.zeros(state.material_state.shape)
     initial[:, VOLUME_RATIO] = 1.0
     initial[:, SOUND_SPEED] = scene.wave_speed[: scene.n]
@@ -86,7 +85,5 @@ def sizes_for(scene, damage_laws) -> Sizes:
             features.add(SCREEN)
         if any(law.needs("area") for law in damage_laws):
             features.add(AREA)
-    from ..materials.base import N_STATE
-
     widths = {"bond_state": max([1] + [law.state_size for law in damage_laws]), "material_state": N_STATE}
     return Sizes(scene.n, scene.n_total, scene.n_bonds, frozenset(features), widths)

@@ -180,14 +180,13 @@ class Simulation:
 
     def restore(self, attrs: dict, loaded: set[str]):
         """After io has loaded a checkpoint's persistent fields (`loaded`, by field name)
-        into the state: the clock and the ledger from its attributes, and every derived
+        and its clock into the state: the ledger from its attributes, and every derived
         field rebuilt."""
         st = self.state
         if self.damage_laws:
             self.damage_stage.restore()
         self.deformation.sound_speed_from_state()
         self.contact.invalidate()
-        st.time, st.step = float(attrs["time"]), int(attrs["step"])
         self.ledger.restore(attrs)
         # the force was taken with the mid-step velocity, which viscosity reads: the pass
         # at dt 0 rebuilds what the force derives from, and the checkpoint's force stays
