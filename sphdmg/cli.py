@@ -8,6 +8,8 @@ which particle, which quantity; the state reached is saved).
 from __future__ import annotations
 
 import argparse
+import os
+import shlex
 import sys
 from pathlib import Path
 
@@ -35,11 +37,16 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--set", action="append", default=[], metavar="PATH=VALUE",
                    help="override a deck field, e.g. --set time.end='2 us' (repeatable)")
     r.add_argument("--restart", metavar="OUT.h5", help="go on from the checkpoint (last snapshot) of an earlier run")
+    r.add_argument("--restart-with-changes", action="store_true",
+                   help="let --restart go on under a deck whose physics differs from the checkpoint's")
     r.add_argument("--plot", action="store_true", help="also write a PNG of the gauge histories beside the output")
     r.add_argument("--threads", type=int,
                    help="numba threads (default: all cores); scenes under 20 000 bonds run serial kernels on one")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.add_argument("--profile", action="store_true", help="time each stage of the step and print the shares")
+    r.add_argument("--force", action="store_true",
+                   help="write the result over an existing file that is not a sphdmg result, or over the deck")
+    _max_particles_option(r)
 
     c = sub.add_parser("compare", help="run a deck in several variants: table of their outcomes and overlaid gauges")
     c.add_argument("deck")
@@ -56,6 +63,7 @@ def _parser() -> argparse.ArgumentParser:
     v = sub.add_parser("validate", help="check a deck and print what it builds")
     v.add_argument("deck")
     v.add_argument("--set", action="append", default=[], metavar="PATH=VALUE")
+    _max_particles_option(v)
 
     s = sub.add_parser("schema", help="write the deck JSON Schema")
     s.add_argument("-o", "--output-dir", default="schemas", help="directory for deck.schema.json (default: schemas)")
@@ -76,8 +84,10 @@ def _parser() -> argparse.ArgumentParser:
 
     pl = sub.add_parser("plot", help="PNG of the gauge histories of one output file, or of several overlaid")
     pl.add_argument("h5", nargs="+", help="result files; several are overlaid, e.g. runs of one deck with --set")
-    pl.add_argument("-o", "--output", help="PNG file (default: beside the first HDF5)")
-    pl.add_argument("--quantity", default="stress_xx")
+    pl.add_argument("-o", "--output", help="PNG file (default: <stem>_gauges.png beside the HDF5; "
+                                           "several files: <stems>_overlay.png beside the first)")
+    pl.add_argument("--quantity", help="the quantities plotted, separated by commas, e.g. stress_xx,velocity_x "
+                                       "(default: every quantity the gauges record, a panel each)")
     pl.add_argument("--gauge", help="only the gauge of this name")
     pl.add_argument("--labels", help="legend labels, one per file, separated by commas (default: the file names)")
     return p
@@ -91,6 +101,23 @@ def _many_runs_options(parser):
     parser.add_argument("--gauge", help="the gauge compared and plotted (default: the deck's first)")
     parser.add_argument("--quantity", help="its recorded quantity (default: the first it records)")
     parser.add_argument("--quiet", action="store_true", help="no progress bars")
+    _max_particles_option(parser)
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
+    return value
+
+
+def _max_particles_option(parser):
+    parser.add_argument("--max-particles", type=_positive_int, metavar="N",
+                        help="refuse a deck estimated to make more particles than N (default: as many as fit in "
+                             "this machine's memory)")
 
 
 def _fail(message: str, code: int) -> int:
@@ -115,26 +142,60 @@ def _cmd_run(args) -> int:
     from .deck.load import load_deck
     from .solver import RestartError, RunError, format_profile, format_summary, run
 
-    # a restart appends to the file it starts from, unless -o names another
-    deck = load_deck(args.deck, args.set, output=args.output or args.restart)
-    if args.restart and not Path(args.restart).is_file():
+    from .io.checkpoint import checkpoint_path, result_path
+
+    # a restart appends to the result file it starts from, unless -o names another
+    restart_output = result_path(args.restart) if args.restart else None
+    deck = load_deck(args.deck, args.set, output=args.output or restart_output)
+    from .io.output_paths import OutputPathError, check_output_path
+
+    try:
+        check_output_path(deck.output.file, args.deck, args.force,
+                          "--output" if args.output else "--restart" if args.restart else "output.file")
+    except OutputPathError as exc:
+        return _fail(f"error: {exc}", EXIT_INVALID)
+    if args.restart and not (Path(args.restart).is_file() or checkpoint_path(restart_output).is_file()):
         return _fail(f"error: --restart: no such file '{args.restart}'", EXIT_INVALID)
     try:
-        result = run(deck, progress=not args.quiet, restart=args.restart, profile=args.profile, threads=args.threads)
+        result = run(deck, progress=not args.quiet, restart=args.restart, profile=args.profile, threads=args.threads,
+                     restart_with_changes=args.restart_with_changes)
     except RestartError as exc:
         return _fail(f"error: {exc}", EXIT_INVALID)
     except RunError as exc:
-        return _fail(f"run failed: {exc}; the state reached is in {deck.output.file}", EXIT_FAILED)
+        print(f"run failed: {exc}", file=sys.stderr)
+        return _fail(_going_on(args, deck.output.file), EXIT_FAILED)
+    except (Exception, MemoryError) as exc:  # a bug, or what the machine lacks: one line, the traceback on request
+        if os.environ.get("SPHDMG_TRACEBACK"):
+            raise
+        print(f"run failed: {type(exc).__name__}: {' '.join(str(exc).split())} "
+              f"(SPHDMG_TRACEBACK=1 shows where)", file=sys.stderr)
+        return _fail(_going_on(args, deck.output.file), EXIT_FAILED)
     print(format_summary(result.summary))
+    if result.summary["status"] == "interrupted":
+        print(_going_on(args, result.output), file=sys.stderr)
     if args.profile:
         print(format_profile(result.simulation.profile, result.summary))
     print(f"output: {result.output} (+ {result.output.with_suffix('.xdmf').name})")
     if args.plot and result.gauges:
-        from .io.plot import plot_gauges
+        from .io.plot import default_png, plot_gauges
 
-        png = plot_gauges(result.output, result.output.with_name(result.output.stem + "_gauges.png"))
-        print(f"gauge plot: {png}")
+        try:
+            print(f"gauge plot: {plot_gauges(result.output, default_png(result.output))}")
+        except Exception as exc:  # the run and its results stand; a plot that fails must not change its outcome
+            print(f"warning: no gauge plot: {' '.join(str(exc).split())}", file=sys.stderr)
     return EXIT_OK if result.summary["status"] == "completed" else EXIT_FAILED
+
+
+def _going_on(args, output) -> str:
+    """Where a run that stopped early left its state, and the command that goes on from it."""
+    from .io.checkpoint import checkpoint_path
+
+    if not checkpoint_path(output).is_file():
+        return f"the run stopped before its first checkpoint; nothing to go on from in {output}"
+    command = ["sphdmg", "run", args.deck, *(f"--set={s}" for s in args.set), "--restart", str(output)]
+    if args.threads:
+        command.append(f"--threads={args.threads}")
+    return f"the last checkpoint is beside {output}; to go on: {shlex.join(command)}"
 
 
 def _cmd_compare(args) -> int:
@@ -182,7 +243,7 @@ def _cmd_plugins(args) -> int:
 
 
 def _cmd_plot(args) -> int:
-    from .io.plot import plot_gauges
+    from .io.plot import PlotError, default_png, plot_gauges
 
     files = [Path(h) for h in args.h5]
     for h5 in files:
@@ -191,9 +252,11 @@ def _cmd_plot(args) -> int:
     labels = args.labels.split(",") if args.labels else None
     if labels is not None and len(labels) != len(files):
         return _fail(f"error: --labels: expected {len(files)} labels, one per file, got {len(labels)}", EXIT_INVALID)
-    out = Path(args.output) if args.output else files[0].with_name(files[0].stem + "_gauges.png")
+    out = Path(args.output) if args.output else default_png(files)
     try:
         png = plot_gauges(files, out, quantity=args.quantity, labels=labels, gauge=args.gauge)
+    except PlotError as exc:  # names the file
+        return _fail(f"error: {exc}", EXIT_INVALID)
     except ValueError as exc:
         return _fail(f"error: {'--gauge' if args.gauge else '--quantity'}: {exc}", EXIT_INVALID)
     print(f"gauge plot: {png}")
@@ -238,12 +301,23 @@ _COMMANDS = {"run": _cmd_run, "bench": _cmd_bench, "validate": _cmd_validate, "s
              "plugins": _cmd_plugins, "compare": _cmd_compare, "sweep": _cmd_sweep}
 
 
-def main(argv: list[str] | None = None) -> int:
-    from .deck.load import DeckError
+EXIT_INTERRUPTED = 130  # 128 + SIGINT, as a shell reports a command Ctrl-C stopped
 
-    args = _parser().parse_args(argv)
+
+def main(argv: list[str] | None = None) -> int:
     try:
-        return _COMMANDS[args.command](args)
-    except DeckError as exc:
-        return _fail(str(exc), EXIT_INVALID)
+        from .deck.limits import particle_limit
+        from .deck.load import DeckError
+
+        args = _parser().parse_args(argv)
+        try:
+            with particle_limit(getattr(args, "max_particles", None)):
+                return _COMMANDS[args.command](args)
+        except DeckError as exc:
+            # found while the scene was built: name the deck, unless an option is at fault (--gauge)
+            if exc.source is None and getattr(args, "deck", None) and not any(p.startswith("-") for p, _ in exc.issues):
+                exc = DeckError(exc.issues, args.deck)
+            return _fail(str(exc), EXIT_INVALID)
+    except KeyboardInterrupt:  # a run's step loop saves its state itself; elsewhere there is nothing to save
+        return _fail("interrupted", EXIT_INTERRUPTED)
 

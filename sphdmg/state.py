@@ -23,11 +23,11 @@ from typing import Any, Callable
 
 import numpy as np
 
-# The layout of /checkpoint: the persistent fields under their checkpoint names, and
-# the attributes format_version, time, step and the energy ledger's accumulated
-# terms. Raise it when a persistent field is added, renamed or changes meaning; a
-# reader refuses a checkpoint of a later version (docs/architecture.md §6.5).
-FORMAT_VERSION = 1
+# The layout of a checkpoint (io.checkpoint): the persistent fields under their
+# checkpoint names, the clock and the run's attributes. Raise it when a persistent
+# field is added, renamed or changes meaning; a reader refuses a checkpoint of a
+# later version (docs/architecture.md §6.5).
+FORMAT_VERSION = 2
 
 PARTICLES, WITH_GHOSTS, BONDS = "particles", "particles and ghosts", "bonds"
 

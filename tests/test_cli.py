@@ -39,7 +39,7 @@ def test_run_writes_hdf5_xdmf_and_plot(tmp_path):
         assert reader.num_steps == 4
         t, point_data, _ = reader.read_data(reader.num_steps - 1)
         assert t == 1.5e-6
-        assert point_data["stress"].shape == (len(points), 6)
+        assert point_data["velocity"].shape == (len(points), 3)
         # the flyer moved: the last snapshot's positions differ from the reference ones
         assert np.abs(point_data["position"] - points).max() > 1e-5
 
@@ -63,9 +63,13 @@ def test_run_that_blows_up_exits_1_naming_step_and_particle(tmp_path, monkeypatc
     err = capsys.readouterr().err
     assert code == 1
     assert "run failed: step 20 " in err and "velocity of particle 7 (body 'flyer') is not finite" in err
-    with h5py.File(out) as f:  # the state reached is kept
+    with h5py.File(out) as f:  # the state reached is kept to look at, and the checkpoint before it to go on from
         assert f["summary"].attrs["status"] == "failed"
-        assert f["checkpoint"].attrs["step"] == 20
+        assert "velocity of particle 7" in f["summary"].attrs["message"]
+        last = f["snapshots"][sorted(f["snapshots"])[-1]]
+        assert last.attrs["step"] == 20 and np.isnan(last["velocity"][7, 0])
+    with h5py.File(tmp_path / "bad.checkpoint.h5") as f:
+        assert f.attrs["step"] == 0 and np.isfinite(f["fields/velocity"][()]).all()
 
 
 def test_restart_goes_on_from_the_checkpoint(tmp_path):
@@ -89,11 +93,15 @@ def test_restart_goes_on_from_the_checkpoint(tmp_path):
 
 
 def test_restart_from_a_file_without_checkpoint_exits_2(tmp_path):
+    from sphdmg.io.hdf5 import OutputWriter
+
     empty = tmp_path / "empty.h5"
-    h5py.File(empty, "w").close()
+    OutputWriter(empty, "{}", ["flyer", "target"], 1).close()  # a result file whose run wrote no snapshot
     r = sphdmg("run", str(EXAMPLES / "elastic_bar_impact_1d.json"), "--restart", str(empty), "--quiet")
     assert r.returncode == 2 and "Traceback" not in r.stderr
-    assert r.stderr.startswith(f"error: --restart {empty}: ")
+    assert r.stderr.strip() == (f"error: --restart {empty}: no checkpoint beside it ('empty.checkpoint.h5' is "
+                                f"missing): the run wrote none (it stopped before its first snapshot, or without "
+                                f"output)")
 
 
 def test_profile_names_the_stages_and_the_kernel_builds_that_ran(tmp_path, capsys):
@@ -127,7 +135,7 @@ def test_plot_overlays_runs_and_checks_its_labels(tmp_path):
     assert r.stderr.strip() == "error: --labels: expected 2 labels, one per file, got 1"
     r = sphdmg("plot", *runs, "--gauge", "tip")
     assert r.returncode == 2
-    assert r.stderr.startswith("error: --gauge: no gauge 'tip' recording 'stress_xx' in ")
+    assert r.stderr.startswith("error: --gauge: no gauge 'tip' in ")
 
 
 def test_a_checkpoint_of_a_later_format_is_refused_with_exit_2(tmp_path):
@@ -135,9 +143,9 @@ def test_a_checkpoint_of_a_later_format_is_refused_with_exit_2(tmp_path):
 
     deck, out = str(EXAMPLES / "elastic_bar_impact_1d.json"), tmp_path / "later.h5"
     assert sphdmg("run", deck, "-o", str(out), "--set", "time.end=0.2 us", "--quiet").returncode == 0
-    with h5py.File(out, "a") as f:
-        assert f["checkpoint"].attrs["format_version"] == FORMAT_VERSION
-        f["checkpoint"].attrs["format_version"] = FORMAT_VERSION + 1
+    with h5py.File(tmp_path / "later.checkpoint.h5", "a") as f:
+        assert f.attrs["format_version"] == FORMAT_VERSION
+        f.attrs["format_version"] = FORMAT_VERSION + 1
     r = sphdmg("run", deck, "--restart", str(out), "--set", "time.end=0.4 us", "--quiet")
     assert r.returncode == 2 and "Traceback" not in r.stderr
     assert r.stderr.strip() == (f"error: --restart {out}: its checkpoint has format version {FORMAT_VERSION + 1}, "

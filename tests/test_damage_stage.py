@@ -10,7 +10,7 @@ from conftest import cracking_block, deck_from, example
 from sphdmg.core.damage import lattice_area_scale, tension_bounds
 from sphdmg.core.drivers import drivers
 from sphdmg.hookspecs import Q, jit
-from sphdmg.io.hdf5 import OutputWriter, load_checkpoint
+from sphdmg.io.checkpoint import load_checkpoint, read_checkpoint, write_checkpoint
 from sphdmg.setup.laws import compile_damage
 from sphdmg.setup.scene import build_scene
 from sphdmg.solver import Simulation
@@ -292,12 +292,14 @@ def test_a_run_restored_while_bonds_grow_goes_on_as_the_one_not_stopped(tmp_path
         whole.step(whole.stable_dt())
     growing = (whole.state.damage > 0) & (whole.state.damage < 1)
     assert growing.any() and (whole.state.damage >= 1).any(), "the checkpoint must fall while bonds grow"
-    with OutputWriter(tmp_path / "stopped.h5", "{}", whole.scene.body_names, 1) as out:  # through the file
-        out.write_state_checkpoint(whole.state, whole.checkpoint())
+    path = tmp_path / "stopped.checkpoint.h5"  # through the file
+    write_checkpoint(path, whole.state, whole.checkpoint(), snapshots=1, result_file="stopped.h5", deck_json="{}",
+                     gauges={}, energy={})
     restored = Simulation(deck)
-    attrs, loaded = load_checkpoint(tmp_path / "stopped.h5", restored.state)
-    assert attrs["format_version"] == FORMAT_VERSION and restored.time == whole.time
-    restored.restore(attrs, loaded)
+    checkpoint = read_checkpoint(path)
+    loaded = load_checkpoint(checkpoint, restored.state)
+    assert checkpoint.attrs["format_version"] == FORMAT_VERSION and restored.time == whole.time
+    restored.restore(checkpoint.attrs, loaded)
     assert np.array_equal(restored.state.force, whole.state.force) and np.array_equal(restored.state.sigma, whole.state.sigma)
     for sim in (whole, restored):
         while sim.time < 4e-6:

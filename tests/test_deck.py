@@ -338,3 +338,176 @@ def test_example_validates(tmp_path, path):
     assert result.returncode == 0, result.stderr
     assert result.stdout.startswith(f"{path}: valid. ")
     assert result.stderr == ""
+
+
+# ---------------------------------------------------------------- hostile input (issue 15)
+
+
+def _validate(tmp_path, deck=None, *args, text=None) -> tuple[int, str, str]:
+    """`sphdmg validate` in process on a deck (a dict, JSON text or bytes): (code, stdout, stderr)."""
+    import contextlib
+    import io
+
+    from sphdmg.cli import main
+
+    path = tmp_path / "deck.json"
+    if text is None:
+        text = json.dumps(deck)
+    path.write_bytes(text if isinstance(text, bytes) else text.encode("utf-8", "surrogatepass"))
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.chdir(tmp_path), contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        code = main(["validate", str(path), *args])
+    return code, out.getvalue(), err.getvalue().replace(str(path), "deck.json")
+
+
+def _bar(**changes) -> dict:
+    deck = _base()
+    for dotted, value in changes.items():
+        _set(*[int(k) if k.isdigit() else k for k in dotted.split(".")], value=value)(deck)
+    return deck
+
+
+HOSTILE = [
+    ("nested_3000_deep", dict(text=json.dumps(_base())[:-1] + ', "notes": ' + "[" * 3000 + "]" * 3000 + "}"),
+     "notes.0.0.0.0.0.0.0.…(56 levels more): expected at most 64 levels of lists and objects inside one another, "
+     "got more"),
+    ("number_of_400_digits", dict(text=json.dumps(_base()).replace('"density": 7850', '"density": 1' + "0" * 400)),
+     "materials.steel.density: expected a finite number, got inf"),
+    ("number_of_5000_digits", dict(text=json.dumps(_base()).replace('"density": 7850', '"density": 1' + "0" * 5000)),
+     "materials.steel.density: expected a finite number, got inf"),
+    ("surrogate_in_body_name", dict(text=json.dumps(_base()).replace('"flyer": {', '"fl\\ud800": {')),
+     "bodies.fl\\ud800: expected a name of valid Unicode text, got a lone surrogate U+D800 at character 3"),
+    ("surrogate_in_gauge_name", dict(text=json.dumps(_base()).replace('"mid": {', '"m\\ud800": {')),
+     "gauges.m\\ud800: expected a name of valid Unicode text, got a lone surrogate U+D800 at character 2"),
+    ("surrogate_in_title", dict(deck=_bar(title="\ud800")),
+     "title: expected valid Unicode text, got a lone surrogate U+D800 at character 1"),
+    ("output_name_300_characters", dict(deck=_bar(**{"output.file": "a" * 300 + ".h5"})),
+     "output.file: cannot write '" + "a" * 100 + "…" + "a" * 96 + ".h5': File name too long"),
+    ("output_name_too_long_with_its_checkpoint", dict(deck=_bar(**{"output.file": "a" * 240 + ".h5"})),
+     "output.file: expected a file name of at most 240 bytes, got 243: a run also writes "
+     "'<stem>.checkpoint.h5.tmp' beside it, and this file system takes names of at most 255 bytes"),
+    ("density_1e-300", dict(deck=_bar(**{"materials.steel.density": 1e-300})),
+     "materials.steel.density: the wave speed sqrt(stiffness / density) is inf m/s; expected a finite positive "
+     "speed, from a density and stiffness nearer each other"),
+    ("symmetry_plane_removes_every_particle",
+     dict(deck=_bar(boundaries=[{"type": "symmetry", "point": [0.02], "normal": [1]}])),
+     "boundaries.0.normal: this symmetry plane cuts away every particle of body 'flyer'; expected the normal to "
+     "point into the modelled half, where the body is"),
+    ("box_of_1e308", dict(deck=_bar(**{"bodies.target.geometry": {"type": "box", "min": [-1e308], "max": [1e308]}})),
+     "bodies.target.geometry: the body's extent (max - min, or 2 x radius) overflows; expected coordinates within "
+     "float range of each other"),
+    ("box_far_from_the_origin", dict(deck=_bar(**{"bodies.target.geometry.min": [1e10],
+                                                   "bodies.target.geometry.max": [1e10 + 0.01],
+                                                   "gauges": {}, "contact": []})),
+     "bodies.target.spacing: the body reaches 1e+10 m from the origin, 2e+14 spacings: float64 cannot tell "
+     "neighbouring particles apart there; expected at most 1e+12 spacings (move the body nearer the origin)"),
+    ("spacing_1_nm_3d", dict(deck=None, text=(EXAMPLES / "elastic_bar_impact_3d.json").read_text().replace(
+        '"0.25 mm"', '"1 nm"')), "bodies.target.spacing: the deck makes about 6e+19 particles (volume / spacing^3; body 'target' about 4e+19)"),
+    ("not_utf8", dict(text=json.dumps(_base()).replace("Elastic", "\u00c9lastic").encode("latin-1")),
+     "(deck): expected UTF-8 text, got byte 0xc9 at line 1, column 54"),
+    ("body_of_one_particle", dict(deck=_bar(**{"bodies.target.spacing": 0.01, "gauges": {}})),
+     "bodies.target.spacing: 1 particle(s) of body 'target' (1 in all) have no neighbour within the kernel support: "
+     "expected a spacing that puts several particles across the body"),
+    ("output_file_empty", dict(deck=_bar(**{"output.file": ""})),
+     "output.file: expected a file name, got the directory ''"),
+    ("output_file_a_directory", dict(deck=_bar(**{"output.file": "."})),
+     "output.file: expected a file name, got the directory '.'"),
+    ("output_file_nul", dict(deck=_bar(**{"output.file": "a\x00.h5"})),
+     "output.file: expected a file name, got 'a\\x00.h5' with a NUL character"),
+    ("gauge_records_a_quantity_twice", dict(deck=_bar(**{"gauges.mid.record": ["stress_xx", "velocity_x", "stress_xx"]})),
+     "gauges.mid.record: expected each quantity once, got 'stress_xx' more than once"),
+    ("gauge_name_dot", dict(deck=_bar(gauges={".": {"body": "target", "at": [0.005]}})),
+     "gauges: names must be non-empty, not '.' or '..', and contain no '/' and no control characters, got '.'"),
+    ("material_axes_of_1e308", dict(deck=_bar(**{"bodies.flyer.axes": {"a": [1e308, 1e308, 0], "b": [1e308, 1e308, 0]}})),
+     "bodies.flyer.axes: a and b must be orthogonal"),
+    ("unit_power_of_5000_digits", dict(deck=_bar(**{"time.end": "4 s^" + "9" * 5000})),
+     "time.end: cannot read unit 's^" + "9" * 57 + "…'"),
+    ("stiff_contact", dict(deck=_bar(**{"contact.0.stiffness_factor": 1e308})),
+     "contact.0.stiffness_factor: the contact spring between 'flyer' and 'target' is too stiff to integrate "
+     "(time step 0 s); expected a smaller stiffness"),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize("case, line", [(c[1], c[2]) for c in HOSTILE], ids=[c[0] for c in HOSTILE])
+def test_hostile_deck_exits_2_naming_the_field(tmp_path, case, line):
+    code, out, err = _validate(tmp_path, **case)
+    assert "Traceback" not in out + err
+    assert (code, out) == (2, ""), err
+    assert err.startswith(f"invalid deck deck.json:\n  {line}"), err
+    assert err.count("\n") == 2, err
+
+
+def test_deck_path_that_is_a_directory_or_missing(tmp_path, capsys):
+    from sphdmg.cli import main
+
+    assert main(["validate", str(tmp_path)]) == 2
+    assert capsys.readouterr().err == f"invalid deck {tmp_path}:\n  (deck): cannot read deck: Is a directory\n"
+    assert main(["validate", str(tmp_path / "none.json")]) == 2
+    assert "(deck): cannot read deck: No such file or directory" in capsys.readouterr().err
+
+
+def test_deck_larger_than_the_limit(tmp_path):
+    from sphdmg.deck.load import MAX_DECK_BYTES
+
+    code, out, err = _validate(tmp_path, text=" " * (MAX_DECK_BYTES + 1))
+    assert code == 2 and err == "invalid deck deck.json:\n  (deck): expected at most 16 MiB of JSON, got a larger file\n"
+
+
+def test_nesting_in_an_override(tmp_path):
+    code, out, err = _validate(tmp_path, _base(), "--set", "notes=" + "[" * 5000 + "]" * 5000)
+    assert code == 2 and err.startswith("invalid deck --set:\n  notes: the value is expected at most 64 levels")
+
+
+def test_particle_bound_from_memory_and_from_the_option(tmp_path, monkeypatch):
+    """The default bound is what fits in memory; --max-particles sets another, either way."""
+    from sphdmg.deck import limits
+
+    deck = _base()  # 300 particles
+    code, out, err = _validate(tmp_path, deck, "--max-particles", "299")
+    assert code == 2 and err == (
+        "invalid deck deck.json:\n  bodies.target.spacing: the deck makes about 300 particles (volume / spacing^1; "
+        "body 'target' about 200), about 346 kB at 1000 B a particle + 5 bonds x 32 B; expected at most 299 "
+        "particles, as --max-particles sets: coarsen the spacing, or set the limit with --max-particles N\n")
+    assert _validate(tmp_path, deck, "--max-particles", "300")[0] == 0
+    monkeypatch.setattr(limits, "machine_memory", lambda: 300_000)  # 260 particles of this deck
+    code, out, err = _validate(tmp_path, deck)
+    assert code == 2 and "expected at most 260 particles, what fits in this machine's 300 kB of memory" in err
+    assert _validate(tmp_path, deck, "--max-particles", "1000")[0] == 0  # the option raises it
+
+
+def test_particle_estimate_needs_no_particles(monkeypatch):
+    """The bound is checked on the estimate before any lattice is made."""
+    from sphdmg.setup import geometry
+
+    def no_lattice(*args):
+        raise AssertionError("a lattice was built")
+
+    monkeypatch.setattr(geometry, "lattice", no_lattice)
+    data = json.loads((EXAMPLES / "taylor_bar_3d.json").read_text())
+    data["bodies"]["bar"]["spacing"] = "1 nm"
+    with pytest.raises(DeckError) as err:
+        parse_deck(data, "deck.json")
+    assert "bodies.bar.spacing: the deck makes about 1.04e+21 particles (volume / spacing^3)" in str(err.value)
+
+
+@pytest.mark.parametrize("command", ["validate", "run", "compare", "sweep"])
+def test_max_particles_must_be_positive(command, capsys):
+    from sphdmg.cli import main
+
+    extra = ["--vary", "time.end=1,2"] if command == "compare" else []
+    with pytest.raises(SystemExit) as exit_:
+        main([command, str(BASE_DECK), *extra, "--max-particles", "0"])
+    assert exit_.value.code == 2
+    assert "argument --max-particles: expected a positive integer, got '0'" in capsys.readouterr().err
+
+
+def test_ctrl_c_before_the_step_loop_is_one_line_and_exit_130(monkeypatch, capsys):
+    from sphdmg.cli import main
+    from sphdmg.setup import scene
+
+    def interrupted(deck):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(scene, "build_scene", interrupted)
+    assert main(["validate", str(BASE_DECK)]) == 130
+    assert capsys.readouterr().err == "interrupted\n"

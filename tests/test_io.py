@@ -8,7 +8,7 @@ import h5py
 import numpy as np
 import pytest
 
-from sphdmg.io.hdf5 import OutputWriter, read_checkpoint
+from sphdmg.io.hdf5 import OutputWriter
 from sphdmg.io.plot import plot_gauges
 from sphdmg.io.progress import Progress
 from sphdmg.io.xdmf import write_xdmf
@@ -48,9 +48,6 @@ def result(tmp_path):
         out.write_gauges({"front": {"time": t[:5], "stress_xx": t[:5]}})  # rewritten below
         out.write_gauges(gauges)
         out.write_energy(energy)
-        out.write_checkpoint({"x": np.ones((N, 3))}, {"step": 1})  # replaced below
-        out.write_checkpoint({"position": snaps[-1]["position"], "state/eps_p": np.arange(N) * 0.1},
-                             {"step": 300, "time": 3e-6, "tag": "end"})
         out.write_summary({"steps": 300, "wall_seconds": 1.25})
     return path, snaps, gauges, energy
 
@@ -81,7 +78,7 @@ def test_hdf5_layout(result):
                 np.testing.assert_array_equal(f[f"gauges/{name}/{q}"][()], values)
         assert set(f["energy"]) == set(energy)
         np.testing.assert_array_equal(f["energy/total"][()], energy["total"])
-        assert set(f["checkpoint"]) == {"position", "state"}  # the first one is gone
+        assert "checkpoint" not in f  # it has a file of its own (io.checkpoint)
         assert dict(f["summary"].attrs) == {"steps": 300, "wall_seconds": 1.25}
 
 
@@ -111,7 +108,7 @@ def test_xdmf_read_by_meshio(result):
             assert t == TIMES[k]
             np.testing.assert_array_equal(point_data["position"], s["position"])
             np.testing.assert_array_equal(point_data["velocity"], s["velocity"])
-            np.testing.assert_array_equal(point_data["stress"], s["stress_voigt"])
+            assert "stress" not in point_data  # six Scalar columns meshio does not read (io.xdmf)
             np.testing.assert_array_equal(point_data["damage"], s["damage"])
             np.testing.assert_array_equal(point_data["body"], s["body"])
             np.testing.assert_array_equal(point_data["density"], s["extra"]["density"])
@@ -128,7 +125,10 @@ def test_xdmf_structure(result):
         assert geometry.get("GeometryType") == "XYZ"
         assert geometry.find("DataItem").text.strip() == f"run.h5:/snapshots/{k:06d}/position"
         attrs = {a.get("Name"): a for a in grid.findall("Attribute")}
-        assert attrs["stress"].get("AttributeType") == "Tensor6"
+        assert "stress" not in attrs  # a Tensor6 of Voigt columns, which readers label in another order
+        components = grid.findall("Information[@Name='stress']/Attribute")
+        assert [a.get("Name") for a in components] == [f"stress_{c}" for c in ("xx", "yy", "zz", "yz", "xz", "xy")]
+        assert all(a.get("AttributeType") == "Scalar" for a in components)
         assert attrs["velocity"].get("AttributeType") == "Vector"
         assert attrs["damage"].get("AttributeType") == "Scalar"
         assert attrs["body"].find("DataItem").get("NumberType") == "Int"
@@ -138,21 +138,86 @@ def test_xdmf_structure(result):
     assert topology.get("NumberOfElements") == str(N)
 
 
-def test_checkpoint_round_trip(result):
-    path, snaps, _, _ = result
-    arrays, attrs = read_checkpoint(path)
-    assert set(arrays) == {"position", "state/eps_p"}
-    np.testing.assert_array_equal(arrays["position"], snaps[-1]["position"])
-    np.testing.assert_array_equal(arrays["state/eps_p"], np.arange(N) * 0.1)
-    assert attrs == {"step": 300, "time": 3e-6, "tag": "end"}
+class _TinyState:
+    """What io.checkpoint reads of a state: its clock and persistent fields."""
+
+    def __init__(self, step, seed):
+        self.time, self.step = step * 1e-8, step
+        rng = np.random.default_rng(seed)
+        self.arrays = {"position": rng.random((N, 3)), "damage": rng.random(5 * N)}
+
+    def persistent(self):
+        return self.arrays
+
+    def load_persistent(self, arrays, version):
+        self.arrays = {k: arrays[k] for k in self.arrays}
+        return set(self.arrays)
 
 
-def test_read_checkpoint_missing(tmp_path):
+def _write(path, state, **attrs):
+    from sphdmg.io.checkpoint import write_checkpoint
+
+    t = np.arange(state.step + 1) * 1e-8
+    write_checkpoint(path, state, {"energy_initial": 1.5, **attrs}, snapshots=3, result_file="run.h5",
+                     deck_json=json.dumps(DECK), gauges={"front": {"time": t, "stress_xx": -t}},
+                     energy={"time": t[::10], "total": np.ones_like(t[::10])})
+
+
+def test_checkpoint_round_trip(tmp_path):
+    from sphdmg.io.checkpoint import checkpoint_path, find_checkpoint, load_checkpoint, read_checkpoint
+
+    path = checkpoint_path(tmp_path / "run.h5")
+    assert path.name == "run.checkpoint.h5"
+    written = _TinyState(300, 1)
+    _write(path, written, tag="end")
+    assert find_checkpoint(tmp_path / "run.h5") == path and find_checkpoint(path) == path
+    checkpoint = read_checkpoint(path)
+    assert (checkpoint.step, checkpoint.time, checkpoint.snapshots) == (300, 3e-6, 3)
+    assert checkpoint.result_file == tmp_path / "run.h5"
+    assert json.loads(checkpoint.deck_json) == DECK and checkpoint.attrs["tag"] == "end"
+    np.testing.assert_array_equal(checkpoint.gauges["front"]["stress_xx"], -np.arange(301) * 1e-8)
+    read_back = _TinyState(0, 2)
+    assert load_checkpoint(checkpoint, read_back) == {"position", "damage"}
+    assert (read_back.step, read_back.time) == (300, 3e-6)
+    for key, array in written.arrays.items():
+        np.testing.assert_array_equal(read_back.arrays[key], array)
+
+
+def test_a_checkpoint_interrupted_while_written_leaves_the_previous_one(tmp_path, monkeypatch):
+    from sphdmg.io.checkpoint import read_checkpoint
+
+    path = tmp_path / "run.checkpoint.h5"
+    _write(path, _TinyState(100, 1))
+    calls = []
+
+    def dies_half_way(self, name, **kwargs):
+        calls.append(name)
+        if len(calls) == 2:  # the second field: the new file holds half a state
+            raise KeyboardInterrupt
+        return create_dataset(self, name, **kwargs)
+
+    create_dataset = h5py.Group.create_dataset
+    monkeypatch.setattr(h5py.Group, "create_dataset", dies_half_way)
+    with pytest.raises(KeyboardInterrupt):
+        _write(path, _TinyState(200, 2))
+    monkeypatch.undo()
+    assert read_checkpoint(path).step == 100  # whole, and the earlier one
+
+
+def test_a_file_without_checkpoint_says_so(tmp_path):
+    from sphdmg.io.checkpoint import find_checkpoint, read_checkpoint
+    from sphdmg.state import CheckpointError
+
     path = tmp_path / "nockpt.h5"
     with OutputWriter(path, "{}", ["a"], 1):
         pass
-    with pytest.raises(ValueError, match="checkpoint"):
+    with pytest.raises(CheckpointError, match="no checkpoint beside it"):
+        find_checkpoint(path)
+    with pytest.raises(CheckpointError, match="not a sphdmg checkpoint"):
         read_checkpoint(path)
+    (tmp_path / "text.checkpoint.h5").write_text("not HDF5")
+    with pytest.raises(CheckpointError, match="cannot be read as a checkpoint"):
+        read_checkpoint(tmp_path / "text.checkpoint.h5")
 
 
 def test_plot_gauges(result, tmp_path):

@@ -110,8 +110,26 @@ def scan_pairs(x, body, candidates, n_real, dim, allowed, reach, lo, cell, dims,
                     if fill:
                         pairs[at] = j
                     at += 1
-        if not fill:
+        if fill:
+            _sort_row(pairs, pair_offsets[q], at)
+        else:
             counts[q] = at
+
+
+@jit
+def _sort_row(pairs, begin, end):
+    """Insertion sort of one short row. The grid's origin and cells depend on where the
+    particles were at the search, so unsorted, the order in which a particle's contact
+    forces are summed, and the round-off of the sum, would depend on when the list was
+    last searched: a restart, which searches anew, would then depart from the run it
+    continues (docs/architecture.md §2.4)."""
+    for p in range(begin + 1, end):
+        j = pairs[p]
+        k = p - 1
+        while k >= begin and pairs[k] > j:
+            pairs[k + 1] = pairs[k]
+            k -= 1
+        pairs[k + 1] = j
 
 
 def contact_pairs(scan_pairs, x, body, candidates, n_real, dim, allowed, distance, skin, offsets, neighbours, damage):

@@ -58,3 +58,20 @@ def wave_dt(h, sound_speed, v, n):
         speed = np.sqrt(v[i, 0] * v[i, 0] + v[i, 1] * v[i, 1] + v[i, 2] * v[i, 2])
         smallest = min(smallest, h[i] / (sound_speed[i] + speed))
     return smallest
+
+
+@jit(parallel=True)
+def count_not_finite(x, v, sigma, n):
+    """How many real particles have a position, velocity or stress that is not finite:
+    checked every step, before the gauges read them, so a NaN is reported at the step
+    that made it. x - x is NaN for inf and NaN alike, and one sum per row tests all."""
+    bad = 0
+    for i in prange(n):
+        total = 0.0
+        for a in range(3):
+            total += (x[i, a] - x[i, a]) + (v[i, a] - v[i, a])
+            for b in range(3):
+                total += sigma[i, a, b] - sigma[i, a, b]
+        if total != 0.0:
+            bad += 1
+    return bad

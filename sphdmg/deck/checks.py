@@ -56,7 +56,7 @@ def _vector_issues(deck: m.Deck) -> list[tuple[str, str]]:
         if isinstance(b, m.Symmetry):
             need(f"{p}.point", b.point)
             need(f"{p}.normal", b.normal)
-            if len(b.normal) == dim and not np.any(b.normal):
+            if len(b.normal) == dim and m.unit_vector(np.array(b.normal, float)) is None:
                 issues.append((f"{p}.normal", "the normal must be non-zero"))
         else:
             need(f"{p}.region.min", b.region.min)
@@ -68,13 +68,19 @@ def _vector_issues(deck: m.Deck) -> list[tuple[str, str]]:
     return issues
 
 
-def cross_check(deck: m.Deck, base_dir: Path) -> list[tuple[str, str]]:
+def cross_check(deck: m.Deck, base_dir: Path, max_particles: int | None = None) -> list[tuple[str, str]]:
+    """The issues of a parsed deck; `max_particles` bounds its particles (limits.py:
+    default, what fits in memory, or the command's --max-particles)."""
     from ..materials import models as material_models
     from ..setup.geometry import contains, smallest_extent
+    from .limits import resource_issues
 
     issues = _vector_issues(deck)
     if issues:
         return issues  # shapes are wrong: the geometric checks below would only repeat it
+    issues = _range_issues(deck)
+    if issues:
+        return issues  # extents or masses beyond float range: every later check would compute with inf
     dim = deck.dimension
     materials = ", ".join(deck.materials)
     table = material_models()
@@ -114,16 +120,99 @@ def cross_check(deck: m.Deck, base_dir: Path) -> list[tuple[str, str]]:
             if not contains(body.geometry, np.array(g.at, float), dim, tol=0.5 * body.spacing)[0]:
                 issues.append((f"gauges.{name}.at", f"{list(g.at)} is outside body '{g.body}'"))
 
-    out = Path(deck.output.file)
-    out = out if out.is_absolute() else base_dir / out
-    parent = out.parent
-    if not parent.is_dir():
-        issues.append(("output.file", f"cannot write '{deck.output.file}': directory '{parent}' does not exist"))
-    elif not os.access(parent, os.W_OK) or (out.exists() and not os.access(out, os.W_OK)):
-        issues.append(("output.file", f"cannot write '{deck.output.file}': permission denied"))
+    issues += _output_issues(deck.output.file, base_dir)
+    if not issues:
+        # before _overlaps, which builds lattices: a deck too large for memory stops here
+        issues += resource_issues(deck, max_particles)
     if not issues:
         issues += _overlaps(deck)
     return issues
+
+
+# coordinates / spacing beyond this leave float64 too few digits to place particles apart
+MAX_COORDINATE_SPACINGS = 1e12
+
+
+def _range_issues(deck: m.Deck) -> list[tuple[str, str]]:
+    """Numbers each valid alone that overflow together: an extent max - min beyond
+    float range, coordinates so far from the origin that neighbouring particles
+    round to one position, a particle mass or wave speed that is not a finite
+    positive number."""
+    from ..materials import models as material_models
+    from ..setup.geometry import bounds
+
+    dim, issues = deck.dimension, []
+    table = material_models()
+    with np.errstate(all="ignore"):
+        for name, material in deck.materials.items():
+            try:
+                C = np.asarray(table[material.model].stiffness(material), float)
+                speed = float(np.sqrt(np.max(np.diag(C)[:3]) / material.density))
+            except (ValueError, ArithmeticError, np.linalg.LinAlgError):
+                speed = float("nan")
+            if not (np.isfinite(speed) and speed > 0):
+                issues.append((f"materials.{name}.density", f"the wave speed sqrt(stiffness / density) is {speed:g} "
+                               f"m/s; expected a finite positive speed, from a density and stiffness nearer each other"))
+        for name, body in deck.bodies.items():
+            p = f"bodies.{name}"
+            lo, hi = bounds(body.geometry, dim)
+            far = float(np.max(np.maximum(np.abs(lo), np.abs(hi))))
+            if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and np.all(np.isfinite(hi - lo))):
+                issues.append((f"{p}.geometry", "the body's extent (max - min, or 2 x radius) overflows; "
+                               "expected coordinates within float range of each other"))
+                continue
+            if far / body.spacing > MAX_COORDINATE_SPACINGS:
+                issues.append((f"{p}.spacing", f"the body reaches {far:g} m from the origin, {far / body.spacing:.3g} "
+                               f"spacings: float64 cannot tell neighbouring particles apart there; expected at most "
+                               f"{MAX_COORDINATE_SPACINGS:g} spacings (move the body nearer the origin)"))
+            material = deck.materials.get(body.material)
+            if material is not None:
+                mass = material.density * np.float64(body.spacing) ** dim  # numpy's power overflows to inf
+                if not (np.isfinite(mass) and mass >= np.finfo(float).tiny):
+                    issues.append((f"{p}.spacing", f"a particle's mass, density x spacing^{dim}, is {mass:g} kg; "
+                                   f"expected a finite positive mass"))
+    return issues
+
+
+def _output_issues(file: str, base_dir: Path) -> list[tuple[str, str]]:
+    """What makes `file` impossible to write, found before a run writes it: an empty
+    or directory name, a missing or read-only directory, a name longer than the file
+    system takes, counting the longest name written beside it (io.output_paths)."""
+    from ..io.output_paths import written_beside
+
+    shown = repr(file if len(file) <= 200 else f"{file[:100]}…{file[-99:]}")  # both ends of a path tell
+    if not file or file.endswith(("/", os.sep)) or Path(file).name in ("", ".", ".."):
+        return [("output.file", f"expected a file name, got the directory {shown}")]
+    if "\x00" in file:
+        return [("output.file", f"expected a file name, got {shown} with a NUL character")]
+    out = Path(file)
+    out = out if out.is_absolute() else base_dir / out
+    try:
+        if out.is_dir():
+            return [("output.file", f"expected a file name, got the directory {shown}")]
+        parent = out.parent
+        if not parent.is_dir():
+            return [("output.file", f"cannot write {shown}: directory '{parent}' does not exist")]
+        if not os.access(parent, os.W_OK) or (out.exists() and not os.access(out, os.W_OK)):
+            return [("output.file", f"cannot write {shown}: permission denied")]
+        try:
+            name_max = os.pathconf(parent, "PC_NAME_MAX")
+        except (OSError, ValueError):
+            name_max = 255
+        size = len(os.fsencode(out.name))
+        longest = max(written_beside(out), key=lambda q: len(os.fsencode(q.name)))
+        extra = len(os.fsencode(longest.name)) - size
+        if size + extra > name_max:
+            return [("output.file", f"expected a file name of at most {name_max - extra} bytes, got {size}: a run "
+                     f"also writes '<stem>{longest.name[len(out.stem):]}' beside it, and this file system takes "
+                     f"names of at most {name_max} bytes")]
+        for beside in written_beside(out):
+            if beside.is_dir():
+                return [("output.file", f"cannot write {shown}: '{beside.name}', which a run writes beside it, "
+                         f"is a directory")]
+    except (OSError, ValueError) as exc:  # a path too long in all, a name the OS refuses
+        return [("output.file", f"cannot write {shown}: {getattr(exc, 'strerror', None) or exc}")]
+    return []
 
 
 def _damage_issues(path: str, body) -> list[tuple[str, str]]:

@@ -7,6 +7,7 @@ command line can print them and exit 2 without a traceback.
 from __future__ import annotations
 
 import json
+import re
 import types
 import typing
 from pathlib import Path
@@ -16,6 +17,15 @@ from pydantic import BaseModel, ValidationError
 from .models import Deck
 
 _DISCRIMINATORS = ("model", "type", "law", "rule")
+
+# A deck is a few kilobytes nested a few levels: far beyond these it is not a deck,
+# and reading it on would exhaust memory or the interpreter's recursion limit.
+MAX_DECK_BYTES = 16 * 2**20
+MAX_DEPTH = 64
+MAX_SHOWN = 60  # characters of a value or path segment a message repeats
+# digits of an integer literal that still converts to a float; longer ones are read
+# as floats (infinite), since int() refuses thousands of digits and float(int) overflows
+_MAX_INT_DIGITS = 300
 
 
 class DeckError(Exception):
@@ -28,8 +38,23 @@ class DeckError(Exception):
 
     def format(self) -> str:
         head = f"invalid deck {self.source}" if self.source else "invalid deck"
-        lines = [f"{head}:"] + [f"  {path or '(deck)'}: {msg}" for path, msg in self.issues]
+        lines = [f"{_printable(head)}:"] + [f"  {_printable(path) or '(deck)'}: {_printable(msg)}"
+                                           for path, msg in self.issues]
         return "\n".join(lines)
+
+
+def _printable(text: str) -> str:
+    """`text` on one line and encodable: a control character or a lone surrogate in a
+    name reaches the path, and would break the line or fail on a UTF-8 stream."""
+    text = _CONTROL.sub(lambda c: repr(c.group())[1:-1], str(text))
+    return text.encode("utf-8", "backslashreplace").decode("utf-8")
+
+
+_CONTROL = re.compile(r"[\x00-\x1f\x7f]")
+
+
+def _shorten(text: str, limit: int = MAX_SHOWN) -> str:
+    return text if len(text) <= limit else f"{text[: limit - 1]}…"
 
 
 def _unwrap(tp):
@@ -118,8 +143,10 @@ def _describe(value) -> str:
     """A JSON value as a message names it."""
     if value is None or isinstance(value, bool):
         return json.dumps(value)
-    if isinstance(value, (int, float, str)):
-        return repr(value)
+    if isinstance(value, str):
+        return repr(_shorten(value))
+    if isinstance(value, (int, float)):
+        return _shorten(repr(value))
     return {list: "a list", tuple: "a list", dict: "an object"}.get(type(value), type(value).__name__)
 
 
@@ -169,7 +196,7 @@ def _message(err: dict, deck_model=Deck) -> str:
     if kind == "union_tag_not_found":
         return f"required field {err['ctx']['discriminator']} is missing"
     if kind == "literal_error":
-        return f"expected {err['ctx']['expected']}, got {err['input']!r}"
+        return f"expected {err['ctx']['expected']}, got {_describe(err['input'])}"
     return err["msg"]
 
 
@@ -193,13 +220,19 @@ def apply_overrides(data: dict, overrides: list[str]) -> dict:
         if "=" not in item:
             raise DeckError([(item, "an override is PATH=VALUE, e.g. time.end='2 us'")], "--set")
         path, raw = item.split("=", 1)
+        deep = _too_deep(raw)
+        if deep:
+            raise DeckError([(_shorten(path), f"the value is {deep[1]}")], "--set")
         try:
-            value = json.loads(raw)
-        except json.JSONDecodeError:
+            value = _json_loads(raw)
+        except ValueError:  # not JSON (json.JSONDecodeError is a ValueError): the text itself
             value = raw
         keys = path.strip().split(".")
         if not all(keys):
             raise DeckError([(path, "an override path is field names joined by '.', e.g. time.end")], "--set")
+        if len(keys) > MAX_DEPTH:
+            raise DeckError([(_shorten(path), f"an override path has at most {MAX_DEPTH} fields, got {len(keys)}")],
+                            "--set")
         node = data
         for k, key in enumerate(keys):
             last = k == len(keys) - 1
@@ -218,14 +251,19 @@ def apply_overrides(data: dict, overrides: list[str]) -> dict:
     return data
 
 
-def parse_deck(data, source: str | None = None, base_dir: Path | None = None) -> Deck:
-    """Validate a deck given as a dict: models, then cross-field checks."""
+def parse_deck(data, source: str | None = None, base_dir: Path | None = None,
+               max_particles: int | None = None) -> Deck:
+    """Validate a deck given as a dict: its text, models, then cross-field checks, the
+    estimate of its particles among them (`max_particles`: deck.limits)."""
     from ..registry import RegistryError, get_registry
     from .assemble import deck_model
     from .checks import cross_check
 
     if not isinstance(data, dict):
         raise DeckError([("", f"a deck is a JSON object, got {type(data).__name__}")], source)
+    issues = _text_issues(data)
+    if issues:
+        raise DeckError(issues, source)
     registry = get_registry()
     try:
         model = deck_model(registry)
@@ -235,7 +273,7 @@ def parse_deck(data, source: str | None = None, base_dir: Path | None = None) ->
         deck = model.model_validate(data)
     except ValidationError as exc:
         raise DeckError(_from_validation_error(exc, data, model, registry.broken), source) from None
-    issues = cross_check(deck, base_dir or Path.cwd())
+    issues = cross_check(deck, base_dir or Path.cwd(), max_particles)
     if issues:
         raise DeckError(issues, source)
     return deck
@@ -244,16 +282,119 @@ def parse_deck(data, source: str | None = None, base_dir: Path | None = None) ->
 def read_deck_data(path: str | Path) -> dict:
     path = Path(path)
     try:
-        text = path.read_text()
+        with open(path, "rb") as f:
+            raw = f.read(MAX_DECK_BYTES + 1)  # a device or a huge file must not be read whole
     except OSError as exc:
-        raise DeckError([("", f"cannot read deck: {exc.strerror}")], str(path)) from None
+        raise DeckError([("", f"cannot read deck: {exc.strerror or exc}")], str(path)) from None
+    if len(raw) > MAX_DECK_BYTES:
+        raise DeckError([("", f"expected at most {MAX_DECK_BYTES // 2**20} MiB of JSON, got a larger file")],
+                        str(path))
     try:
-        return json.loads(text)
+        text = raw.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        line = raw[: exc.start].count(b"\n") + 1
+        column = exc.start - (raw.rfind(b"\n", 0, exc.start) + 1) + 1
+        raise DeckError([("", f"expected UTF-8 text, got byte 0x{raw[exc.start]:02x} at line {line}, column {column}")],
+                        str(path)) from None
+    deep = _too_deep(text)
+    if deep:
+        raise DeckError([deep], str(path))
+    try:
+        return _json_loads(text)
     except json.JSONDecodeError as exc:
         raise DeckError([("", f"malformed JSON at line {exc.lineno}, column {exc.colno}: {exc.msg}")], str(path)) from None
+    except (ValueError, RecursionError) as exc:
+        raise DeckError([("", f"malformed JSON: {_shorten(str(exc))}")], str(path)) from None
 
 
-def load_deck(path: str | Path, overrides: list[str] = (), output: str | None = None) -> Deck:
+def _json_loads(text: str):
+    def integer(literal: str):
+        return int(literal) if len(literal) <= _MAX_INT_DIGITS else float(literal)
+
+    return json.loads(text, parse_int=integer)
+
+
+_TOO_DEEP = f"expected at most {MAX_DEPTH} levels of lists and objects inside one another, got more"
+
+# strings (whole, escapes included) and the characters that open, close or separate containers
+_JSON_TOKEN = re.compile(r'"[^"\\]*(?:\\.[^"\\]*)*"|[\[\]{}:,]')
+
+
+def _too_deep(text: str):
+    """The (path, message) of the first container nested deeper than MAX_DEPTH in a
+    JSON text, None if there is none. Found by scanning, since parsing such a
+    text is what must not happen."""
+    if text.count("[") + text.count("{") <= MAX_DEPTH:
+        return None
+    stack: list[list] = []  # [opening character, key or index] per open container
+    last_string = None
+    for m in _JSON_TOKEN.finditer(text):
+        token = m.group()
+        c = token[0]
+        if c == '"':
+            last_string = token
+        elif c in "[{":
+            if len(stack) >= MAX_DEPTH:
+                return _json_path([step for _, step in stack]), _TOO_DEEP
+            stack.append([c, 0 if c == "[" else None])
+        elif c in "]}":
+            if stack:
+                stack.pop()
+        elif c == ":" and stack and stack[-1][0] == "{" and last_string is not None:
+            try:
+                stack[-1][1] = json.loads(last_string)
+            except ValueError:
+                stack[-1][1] = last_string.strip('"')
+        elif c == "," and stack and stack[-1][0] == "[":
+            stack[-1][1] += 1
+    return None
+
+
+def _json_path(steps: list) -> str:
+    parts = [_shorten(str(s)) for s in steps if s is not None]
+    if len(parts) > 12:  # the field comes first; what follows is the same index over and over
+        parts = parts[:8] + [f"…({len(parts) - 8} levels more)"]
+    return ".".join(parts)
+
+
+def _text_issues(data) -> list[tuple[str, str]]:
+    """Strings a deck cannot carry, and nesting too deep to validate: a lone surrogate
+    (JSON's "\\ud800") cannot be written to the result file or printed, so it would
+    fail at the first output. Walked without recursion."""
+    issues: list[tuple[str, str]] = []
+    stack = [(data, [], 0)]
+    while stack and len(issues) < 20:
+        node, steps, depth = stack.pop()
+        if depth >= MAX_DEPTH and isinstance(node, (dict, list)):
+            issues.append((_json_path(steps), _TOO_DEEP))
+            continue
+        if isinstance(node, dict):
+            for key, value in node.items():
+                problem = _bad_text(key)
+                if problem:
+                    issues.append((_json_path(steps + [key]), f"expected a name of valid Unicode text, got {problem}"))
+                if isinstance(value, (dict, list, str)):
+                    stack.append((value, steps + [key], depth + 1))
+        elif isinstance(node, list):
+            stack.extend((value, steps + [k], depth + 1) for k, value in enumerate(node)
+                         if isinstance(value, (dict, list, str)))
+        elif isinstance(node, str):
+            problem = _bad_text(node)
+            if problem:
+                issues.append((_json_path(steps), f"expected valid Unicode text, got {problem}"))
+    return sorted(issues)
+
+
+def _bad_text(text: str) -> str | None:
+    try:
+        text.encode("utf-8")
+    except UnicodeEncodeError as exc:
+        return f"a lone surrogate U+{ord(text[exc.start]):04X} at character {exc.start + 1}"
+    return None
+
+
+def load_deck(path: str | Path, overrides: list[str] = (), output: str | None = None,
+              max_particles: int | None = None) -> Deck:
     """Read, override and validate a deck file. Relative output paths are taken
     from the current directory, as a user running the command expects."""
     data = read_deck_data(path)
@@ -261,4 +402,4 @@ def load_deck(path: str | Path, overrides: list[str] = (), output: str | None = 
         data = apply_overrides(data, list(overrides))
     if output is not None:
         data.setdefault("output", {})["file"] = str(output)
-    return parse_deck(data, str(path))
+    return parse_deck(data, str(path), max_particles=max_particles)

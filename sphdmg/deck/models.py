@@ -82,6 +82,16 @@ Real = Annotated[float, Strict()]
 Integer = Annotated[int, Strict()]
 
 
+def unit_vector(v: np.ndarray) -> np.ndarray | None:
+    """`v` / |v|, or None for a zero vector: scaled by its largest component first, so
+    that components near the float limits (1e308, 1e-320) neither overflow nor vanish."""
+    scale = np.max(np.abs(v)) if len(v) else 0.0
+    if not scale > 0 or not np.isfinite(scale):
+        return None
+    v = v / scale
+    return v / np.linalg.norm(v)
+
+
 def _dimension_not_bool(value):
     if isinstance(value, bool):  # True == 1 would pass the literal
         raise PydanticCustomError("dimension", "expected 1, 2 or 3, got {value}", {"value": str(value).lower()})
@@ -104,6 +114,18 @@ class Time(Model):
     end: PositiveTime = Field(description="simulated end time")
     cfl: Real = Field(0.3, gt=0, le=1.0, description="dt = cfl * min h / (c + |v|)")
     dt: quantity("time", gt=0) | None = Field(None, description="fixed time step instead of the CFL estimate (still capped by it)")
+
+
+class Guards(Model):
+    """Limits past which a run stops with exit 1, naming the cause, instead of running away;
+    the last good state is written first. Free to change on a restart."""
+
+    dt_floor: Real = Field(1e-6, gt=0, lt=1, description="smallest time step, relative to the first one")
+    step_factor: Real = Field(100.0, gt=1, description="most steps, as a multiple of the estimate end time / first time step")
+    max_steps: Annotated[int, Strict()] = Field(100_000_000, gt=0, description="most steps a run may take, or be estimated to take at its start")
+    energy_growth: Real = Field(
+        0.1, gt=0, description="largest rise of the total energy less the boundary work, relative to the initial (0.1: +10 %)"
+    )
 
 
 class Hourglass(Model):
@@ -243,9 +265,10 @@ class MaterialAxes(Model):
         a, b = np.array(self.a, float), np.array(self.b, float)
         if a.shape != (3,) or b.shape != (3,):
             raise PydanticCustomError("axes", "a and b need 3 components each")
-        if np.linalg.norm(a) == 0 or np.linalg.norm(b) == 0:
+        a, b = unit_vector(a), unit_vector(b)
+        if a is None or b is None:
             raise PydanticCustomError("axes", "a and b must be non-zero")
-        if abs(a @ b) > 1e-6 * np.linalg.norm(a) * np.linalg.norm(b):
+        if abs(a @ b) > 1e-6:
             raise PydanticCustomError("axes", "a and b must be orthogonal")
         return self
 
@@ -301,7 +324,17 @@ class Gauge(Model):
 
     body: str
     at: Vector
-    record: list[GaugeQuantity] = Field(["stress_xx"], min_length=1)
+    record: list[GaugeQuantity] = Field(["stress_xx"], min_length=1, json_schema_extra={"uniqueItems": True})
+
+    @field_validator("record")
+    @classmethod
+    def _once(cls, value: list):
+        # the recorder keeps one series per quantity: a second entry would append to it twice a step
+        twice = sorted({q for q in value if value.count(q) > 1})
+        if twice:
+            raise PydanticCustomError("unique", "expected each quantity once, got {twice} more than once",
+                                      {"twice": ", ".join(repr(q) for q in twice)})
+        return value
 
 
 class Output(Model):
@@ -324,11 +357,16 @@ class Deck(Model):
     contact: list[Contact] = []
     gauges: dict[str, Gauge] = {}
     output: Output = Output()
+    guards: Guards = Guards()
 
     @field_validator("bodies", "materials", "gauges")
     @classmethod
     def _names(cls, value: dict):
+        # names become HDF5 group names and JSON keys of the result file: HDF5 cuts a
+        # name at a NUL and reads '.' as the group itself
         for name in value:
-            if not name or "/" in name:
-                raise PydanticCustomError("name", "names must be non-empty and contain no '/', got '{name}'", {"name": name})
+            if not name or "/" in name or name in (".", "..") or any(ord(c) < 32 or ord(c) == 127 for c in name):
+                shown = name if len(name) <= 60 else name[:59] + "…"
+                raise PydanticCustomError("name", "names must be non-empty, not '.' or '..', and contain no '/' "
+                                                  "and no control characters, got {name}", {"name": repr(shown)})
         return value

@@ -77,13 +77,18 @@ class UnitError(ValueError):
     """A quantity string that cannot be read, or has the wrong dimension."""
 
 
+def _show(text: str, limit: int = 60) -> str:
+    """A quantity as a message repeats it: a hostile deck's megabyte string stays out of it."""
+    return text if len(text) <= limit else f"{text[: limit - 1]}…"
+
+
 def _symbol(symbol: str) -> tuple[float, Dimension]:
     if symbol in _BASE:
         return _BASE[symbol]
     if len(symbol) > 1 and symbol[0] in _PREFIX and symbol[1:] in _BASE and symbol[1:] not in _NO_PREFIX:
         factor, dim = _BASE[symbol[1:]]
         return _PREFIX[symbol[0]] * factor, dim
-    raise UnitError(f"unknown unit '{symbol}'")
+    raise UnitError(f"unknown unit '{_show(symbol)}'")
 
 
 def parse_unit(text: str) -> tuple[float, Dimension]:
@@ -98,13 +103,17 @@ def parse_unit(text: str) -> tuple[float, Dimension]:
         sign = 1 if k == 0 else -1
         for token in re.split(r"[*.]", part):
             if not token:
-                raise UnitError(f"cannot read unit '{text}'")
-            m = re.fullmatch(r"([A-Za-zµμ]+)(?:\^?([+-]?\d+))?", token)
+                raise UnitError(f"cannot read unit '{_show(text)}'")
+            # powers of a few digits: a unit to the 10^4000 is no unit, and int() refuses it
+            m = re.fullmatch(r"([A-Za-zµμ]+)(?:\^?([+-]?\d{1,3}))?", token)
             if not m:
-                raise UnitError(f"cannot read unit '{text}'")
+                raise UnitError(f"cannot read unit '{_show(text)}'")
             f, d = _symbol(m.group(1))
             power = sign * int(m.group(2) or 1)
-            factor *= f**power
+            try:
+                factor *= f**power
+            except OverflowError:
+                factor = math.inf  # the dimension check or the finite-number check reports it
             for a in range(3):
                 dim[a] += d[a] * power
     return factor, (dim[0], dim[1], dim[2])
@@ -126,21 +135,24 @@ def to_si(value, dimension: str) -> float:
     """A number (SI) or a quantity string -> float in SI, dimension checked."""
     example = EXAMPLE[dimension]
     if isinstance(value, (int, float)) and not isinstance(value, bool):
-        return float(value)
+        try:
+            return float(value)
+        except OverflowError:  # an integer beyond float range
+            return math.inf if value > 0 else -math.inf
     if not isinstance(value, str):
         kind = {type(None): "null", bool: str(value).lower(), list: "a list", dict: "an object"}.get(type(value), type(value).__name__)
         raise UnitError(f"expected a number or a quantity string such as '{example}', got {kind}")
     m = _QUANTITY.match(value)
     if not m:
-        raise UnitError(f"cannot read quantity '{value}': expected '<number> <unit>', e.g. '{example}'")
+        raise UnitError(f"cannot read quantity '{_show(value)}': expected '<number> <unit>', e.g. '{example}'")
     number = float(m.group(1))
     if dimension == "angle" and not m.group(2):
         return number  # angles without a unit are degrees, as in a stacking sequence
     factor, dim = parse_unit(m.group(2))
     if dim != DIMENSIONS[dimension]:
         raise UnitError(
-            f"'{value}' has the dimension of {format_dimension(dim)}, expected {_expected(dimension)}"
+            f"'{_show(value)}' has the dimension of {format_dimension(dim)}, expected {_expected(dimension)}"
         )
     if dimension == "angle":
         return number * factor * 180.0 / math.pi
-    return number * factor
+    return number * factor  # inf * 0 is nan: the caller's finite-number check refuses both

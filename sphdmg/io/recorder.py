@@ -53,22 +53,32 @@ def mean_damage(state, scene) -> np.ndarray:
 
 
 class Recorder:
-    """Histories in memory, snapshots and checkpoints to the result file (none when
-    `path` is None). With `resume`, the (gauge, energy) histories of the run that
-    is being continued."""
+    """Histories in memory; snapshots to the result file and, with each, the checkpoint
+    file beside it (none of either when `path` is None). With `resume`, the checkpoint
+    of the run that is being continued: its histories, and the snapshots of the result
+    file that it belongs to."""
 
     def __init__(self, scene, energy_keys, path: Path | None, deck_json: str, dimension: int,
-                 damage: bool, resume: tuple[dict, dict] | None = None, resume_after: float | None = None):
+                 damage: bool, resume=None, warn=None):
+        from .checkpoint import checkpoint_path
         from .hdf5 import OutputWriter
 
         self.scene, self.energy_keys, self.damage = scene, tuple(energy_keys), damage
+        self.deck_json = deck_json
         self.gauges = {g.name: {q: [] for q in ["time"] + g.record} for g in scene.gauges}
         self.energy = {k: [] for k in self.energy_keys}
         if resume is not None:
-            self.gauges, self.energy = resume
-        self.writer = None
+            for name, series in self.gauges.items():
+                for q, values in series.items():
+                    values.extend(resume.gauges.get(name, {}).get(q, np.zeros(0)).tolist())
+            for k, values in self.energy.items():
+                values.extend(resume.energy[k].tolist())
+        self.writer = self.checkpoint_file = None
         if path is not None:
-            self.writer = OutputWriter(path, deck_json, scene.body_names, dimension, resume_after=resume_after)
+            self.checkpoint_file = checkpoint_path(path)
+            self.writer = OutputWriter(path, deck_json, scene.body_names, dimension,
+                                       keep_snapshots=resume.snapshots if resume is not None else None,
+                                       warn=warn or (lambda text: None))
 
     def sample_gauges(self, state):
         for g in self.scene.gauges:
@@ -81,10 +91,10 @@ class Recorder:
         for k in self.energy_keys:
             self.energy[k].append(time if k == "time" else getattr(ledger, k))
 
-    def snapshot(self, state, checkpoint):
-        """A snapshot of the state, and the checkpoint and histories up to it.
-        `checkpoint()` makes the state's persistent fields what a restart needs and
-        returns the checkpoint's attributes; without a file it is not called."""
+    def snapshot(self, state, checkpoint=None):
+        """A snapshot of the state with the histories up to it; then, with `checkpoint`,
+        the checkpoint that belongs to it (see `checkpoint`). Without it, a snapshot
+        to look at that a restart does not go on from (the state a run stopped in)."""
         if self.writer is None:
             return
         s, w = self.scene, self.writer
@@ -93,9 +103,23 @@ class Recorder:
                          s.body[: s.n], extra={"displacement": x - s.X[: s.n], "broken_bonds": broken_bonds(state, s)})
         if self.damage:
             w.write_broken_bonds(broken_pairs(state, s), state.time)
-        w.write_state_checkpoint(state, checkpoint())
         w.write_gauges(self.gauge_arrays())
         w.write_energy(self.energy_arrays())
+        if checkpoint is not None:
+            self.checkpoint(state, checkpoint)
+
+    def checkpoint(self, state, checkpoint):
+        """The checkpoint file of the state and the histories as they are, for the result
+        file's snapshots so far. `checkpoint()` makes the state's persistent fields what
+        a restart needs and returns the checkpoint's attributes; without a file it is
+        not called."""
+        if self.writer is None:
+            return
+        from .checkpoint import write_checkpoint
+
+        write_checkpoint(self.checkpoint_file, state, checkpoint(), snapshots=self.writer.count,
+                         result_file=self.writer.path.name, deck_json=self.deck_json, gauges=self.gauge_arrays(),
+                         energy=self.energy_arrays())
 
     def gauge_arrays(self) -> dict[str, dict[str, np.ndarray]]:
         return {k: {q: np.asarray(v) for q, v in h.items()} for k, h in self.gauges.items()}

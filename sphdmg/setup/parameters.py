@@ -18,6 +18,10 @@ class RunParameters:
     output_file: str
     output_every: float  # time between snapshots
     deck_json: str  # the resolved deck, as the result file keeps it
+    dt_floor: float  # the run's guards (deck.models.Guards)
+    step_factor: float
+    max_steps: int
+    energy_growth: float
 
     @classmethod
     def from_deck(cls, deck) -> "RunParameters":
@@ -28,4 +32,6 @@ class RunParameters:
                    viscosity_quadratic=visc.quadratic if visc is not None else 0.0,
                    h_factor=deck.kernel.h_factor, output_file=deck.output.file,
                    output_every=deck.output.every or deck.time.end / 20.0,
-                   deck_json=deck.model_dump_json(by_alias=True))
+                   deck_json=deck.model_dump_json(by_alias=True), dt_floor=deck.guards.dt_floor,
+                   step_factor=deck.guards.step_factor, max_steps=deck.guards.max_steps,
+                   energy_growth=deck.guards.energy_growth)

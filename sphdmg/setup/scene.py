@@ -112,12 +112,12 @@ def _initial_velocity(body: m.Body, X: np.ndarray, dim: int) -> np.ndarray:
 
 def _reflection(point, normal, dim):
     n = np.zeros(3)
-    n[:dim] = normal
-    n /= np.linalg.norm(n)
+    n[:dim] = m.unit_vector(np.array(normal, float))  # deck.checks refuses a normal without a direction
     p = np.zeros(3)
     p[:dim] = point
     R = np.eye(3) - 2.0 * np.outer(n, n)
-    return R, 2.0 * (p @ n) * n, p, n
+    with np.errstate(all="ignore"):  # a plane far out overflows its offset, but mirrors no particle
+        return R, 2.0 * (p @ n) * n, p, n
 
 
 def build_scene(deck: m.Deck) -> Scene:
@@ -149,10 +149,14 @@ def build_scene(deck: m.Deck) -> Scene:
         B.append(np.full(len(pos), b, np.int32))
         MAT.append(np.full(len(pos), k, np.int32))
         AX.append(np.array(axes))
-        VEL.append(_initial_velocity(body, pos, dim))
+        with np.errstate(all="ignore"):  # a mode shape far beyond its length overflows: refused just below
+            VEL.append(_initial_velocity(body, pos, dim))
+        if not np.all(np.isfinite(VEL[-1])):
+            raise DeckError([(f"bodies.{name}.velocity", "the initial velocity is not finite at some particles; "
+                              "expected a field with finite values over the body")])
     X, volume, h, body_id = np.concatenate(X), np.concatenate(V), np.concatenate(H), np.concatenate(B)
     material, axes, velocity = np.concatenate(MAT), np.concatenate(AX), np.concatenate(VEL)
-    keep = _modelled_side(deck, X, h)
+    keep = _modelled_side(deck, X, h, body_id, names)
     X, volume, h, body_id, material, axes, velocity = (a[keep] for a in (X, volume, h, body_id, material, axes, velocity))
     n = len(X)
     density = np.array([d[1] for d in mat_data])
@@ -168,6 +172,7 @@ def build_scene(deck: m.Deck) -> Scene:
         axes = np.concatenate([axes, np.einsum("gab,gcb->gca", ghost_R, axes[ghost_source])])
 
     offsets, neighbours = reference_bonds(X, h, body_id, n)
+    _check_bonded(offsets, body_id, names)
     reverse = reverse_bonds(offsets, neighbours, n)
     upper, slab_width = pair_slabs(offsets, neighbours, n)
     gradient_weight = np.empty(len(neighbours), np.float32)
@@ -199,19 +204,39 @@ def build_scene(deck: m.Deck) -> Scene:
                  constraint_index=ci, constraint_mask=cm, constraint_value=cv, gauges=gauges, **contact)
 
 
-def _modelled_side(deck: m.Deck, X, h) -> np.ndarray:
+def _modelled_side(deck: m.Deck, X, h, body_id, names) -> np.ndarray:
     """A symmetry plane's normal points into the modelled half: particles behind it
-    are cut away, so a quarter model can be given as the whole sphere or cylinder."""
+    are cut away, so a quarter model can be given as the whole sphere or cylinder.
+    A plane that cuts away a whole body is an error: the body would have no particles."""
     keep = np.ones(len(X), bool)
     for k, bnd in enumerate(deck.boundaries):
         if isinstance(bnd, m.Symmetry):
             _, _, p, nrm = _reflection(bnd.point, bnd.normal, deck.dimension)
-            d = (X - p) @ nrm
+            with np.errstate(all="ignore"):  # a plane far out: inf distances keep or cut as their sign says
+                d = (X - p) @ nrm
             if np.any(np.abs(d) < 1e-9 * h):
                 raise DeckError([(f"boundaries.{k}.point", "particles lie on this symmetry plane: put it on a face "
                                   "of the particle lattice (half a spacing from the nearest particles)")])
+            before = np.bincount(body_id[keep], minlength=len(names))
             keep &= d > 0.0
+            after = np.bincount(body_id[keep], minlength=len(names))
+            gone = [names[b] for b in range(len(names)) if before[b] and not after[b]]
+            if gone:
+                raise DeckError([(f"boundaries.{k}.normal", f"this symmetry plane cuts away every particle of body "
+                                  f"'{gone[0]}'; expected the normal to point into the modelled half, where the body is")])
     return keep
+
+
+def _check_bonded(offsets, body_id, names):
+    """Every real particle needs a neighbour of its body: a particle without one has no
+    deformation gradient, and a body of one particle has no bonds at all."""
+    lonely = np.nonzero(np.diff(offsets) == 0)[0]
+    if len(lonely):
+        name = names[body_id[lonely[0]]]
+        count = int(np.count_nonzero(body_id[: len(offsets) - 1] == body_id[lonely[0]]))
+        raise DeckError([(f"bodies.{name}.spacing", f"{len(lonely)} particle(s) of body '{name}' ({count} in all) have "
+                          f"no neighbour within the kernel support: expected a spacing that puts several particles "
+                          f"across the body")])
 
 
 def _ghosts(deck: m.Deck, X, h, body_id):
@@ -299,10 +324,12 @@ def _contact(deck: m.Deck, names, body_id, volume, mass, mat_data, material_name
         C = mat_data[material_names.index(deck.bodies[name].material)][0]
         modulus[b] = np.max(np.diag(C)[:3])
     dt = np.inf
-    pairs = [([names.index(x) for x in c.bodies], c.distance_factor, c.stiffness_factor, False) for c in deck.contact]
+    pairs = [([names.index(x) for x in c.bodies], c.distance_factor, c.stiffness_factor, False, f"contact.{k}")
+             for k, c in enumerate(deck.contact)]
     # a body that can break touches its own fragments
-    pairs += [([b], 1.0, 1.0, True) for b, name in enumerate(names) if getattr(deck.bodies[name], "damage", None)]
-    for ids, distance_factor, stiffness_factor, itself in pairs:
+    pairs += [([b], 1.0, 1.0, True, f"bodies.{name}.damage") for b, name in enumerate(names)
+              if getattr(deck.bodies[name], "damage", None)]
+    for ids, distance_factor, stiffness_factor, itself, where in pairs:
         for a in ids:
             for b in ids:
                 if a == b and not itself:
@@ -310,14 +337,21 @@ def _contact(deck: m.Deck, names, body_id, volume, mass, mat_data, material_name
                 rc = distance_factor * 0.5 * (spacing[a] + spacing[b])
                 # the stiffness of one spacing of the softer body, over the contact face of the smaller particle
                 face = min(cell_volume[a], cell_volume[b]) ** ((dim - 1) / dim)
-                k = stiffness_factor * min(modulus[a], modulus[b]) * face / rc
+                with np.errstate(all="ignore"):  # a stiffness beyond float range is refused below
+                    k = stiffness_factor * min(modulus[a], modulus[b]) * face / rc
                 allowed[a, b] = True
                 distance[a, b] = rc
                 stiffness[a, b] = k
                 m_min = min(mass[body_id[: len(mass)] == a].min(), mass[body_id[: len(mass)] == b].min())
                 springs = contact_springs(dim)
-                omega = np.sqrt(springs * k * 2.0 / m_min)
-                dt = min(dt, SPRING_SAFETY * 2.0 / omega)
+                with np.errstate(all="ignore"):
+                    omega = np.sqrt(springs * k * 2.0 / m_min)
+                    pair_dt = SPRING_SAFETY * 2.0 / omega
+                if not pair_dt > 0:  # a spring so stiff its time step is 0: the run could never advance
+                    field = f"{where}.stiffness_factor" if where.startswith("contact") else where
+                    raise DeckError([(field, f"the contact spring between '{names[a]}' and '{names[b]}' is too "
+                                      f"stiff to integrate (time step {pair_dt:g} s); expected a smaller stiffness")])
+                dt = min(dt, pair_dt)
     candidates = np.nonzero(np.any(allowed, axis=1)[body_id])[0].astype(np.int64)
     return dict(contact_candidates=candidates, contact_allowed=allowed, contact_distance=distance,
                 contact_stiffness=stiffness, contact_dt=float(dt))

@@ -46,6 +46,7 @@ STEP_KERNELS = {
     "deposit_heat": integration.deposit_heat,
     "power": integration.power,
     "wave_dt": integration.wave_dt,
+    "count_not_finite": integration.count_not_finite,
 }
 
 

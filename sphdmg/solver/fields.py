@@ -46,6 +46,10 @@ FIELDS = (
           doc="per-particle state of the material model (columns: materials.base)"),
     Field("damaging", BONDS, dtype=np.bool_, persistent=True, feature=DAMAGE, doc="bond past initiation"),
     Field("bond_state", BONDS, ("bond_state",), persistent=True, feature=DAMAGE, doc="damage laws' state per bond"),
+    # rows whose last F rests on other bonds or another L^-1 than the next will (core.kinematics:
+    # the others take their rate from the change of F). Kept: a restore rebuilds F on the
+    # new bonds, and would lose which rows the next step must not difference
+    Field("rate_from_velocities", PARTICLES, dtype=np.bool_, persistent=True, initial=True, since_version=2),
     # ------------------------------------------------------------ derived
     Field("Linv", WITH_GHOSTS, (3, 3), doc="inverse of the reference correction L"),
     Field("supported", WITH_GHOSTS, dtype=np.bool_, doc="L is well conditioned: F is defined"),
@@ -56,9 +60,6 @@ FIELDS = (
     Field("sigma", WITH_GHOSTS, (3, 3), doc="Cauchy stress"),
     Field("stored_energy", PARTICLES, doc="elastic strain or internal energy per reference volume"),
     Field("sound_speed", WITH_GHOSTS, initial=lambda state, scene: scene.wave_speed),
-    # rows whose last F rests on other bonds or another L^-1 than the next will (core.kinematics:
-    # the others take their rate from the change of F)
-    Field("rate_from_velocities", PARTICLES, dtype=np.bool_, initial=True),
     Field("hourglass_force", PARTICLES, (3,)),
     Field("viscous_heat", PARTICLES),
     Field("contact_energy", WITH_GHOSTS),

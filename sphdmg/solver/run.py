@@ -3,9 +3,12 @@ interruption and restart (docs/architecture.md §2.4)."""
 
 from __future__ import annotations
 
+import contextlib
 import json
 import shutil
+import signal
 import sys
+import threading
 import time as wallclock
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -19,6 +22,7 @@ from ..setup.scene import build_scene
 from ..state import CheckpointError
 from .backend import backend_for
 from .energy import KEYS as ENERGY_KEYS
+from .guards import GuardError, Guards
 from .simulation import RunError, Simulation
 
 
@@ -35,34 +39,46 @@ class Result:
     simulation: Simulation | None = field(default=None, repr=False)
 
 
-def _resume(sim: Simulation, source: Path, path: Path, gauges: dict) -> tuple[dict, dict, float]:
-    """Continue from the checkpoint in `source`: its persistent fields into the state,
-    the derived ones rebuilt. Returns the histories up to it and the initial total
-    energy of the original run; the result file goes on in `path`."""
-    from ..io.hdf5 import load_checkpoint, read_histories
+def _resume(sim: Simulation, source: Path, path: Path, deck_json: str, with_changes: bool, stream):
+    """Continue from the checkpoint that `--restart source` means: its persistent fields
+    into the state, the derived ones rebuilt. Returns the checkpoint; the result file
+    goes on in `path` (a copy of the source's when `path` is another file)."""
+    from ..deck.diff import changed_fields
+    from ..io.checkpoint import find_checkpoint, load_checkpoint, read_checkpoint
 
     try:
-        attrs, loaded = load_checkpoint(source, sim.state)
-        sim.restore(attrs, loaded)
-        gauge_hist, energy_hist, e0 = read_histories(source, sim.state.time, gauges, ENERGY_KEYS)
-    except (OSError, KeyError, CheckpointError, ValueError) as exc:
+        checkpoint = read_checkpoint(find_checkpoint(source))
+        changed = changed_fields(checkpoint.deck_json, deck_json)
+        if changed and not with_changes:
+            shown = ", ".join(changed[:8]) + (f" and {len(changed) - 8} more" if len(changed) > 8 else "")
+            raise CheckpointError(f"the deck differs from the one the checkpoint ran, in {shown}; "
+                                  f"give --restart-with-changes to go on with the new values")
+        sim.restore(checkpoint.attrs, load_checkpoint(checkpoint, sim.state))
+    except CheckpointError as exc:
         raise RestartError(f"--restart {source}: {exc}") from None
-    if source.resolve() != path.resolve():
-        shutil.copyfile(source, path)
-    return gauge_hist, energy_hist, e0
+    result_file = checkpoint.result_file
+    if result_file.is_file() and result_file.resolve() != path.resolve():
+        shutil.copyfile(result_file, path)
+    print(f"resuming {result_file.name} from step {checkpoint.step}, t = {checkpoint.time:.6g} s "
+          f"(snapshot {checkpoint.snapshots - 1})" + (f"; changed: {', '.join(changed)}" if changed else ""),
+          file=stream)
+    return checkpoint
 
 
 def run(deck: Deck, output: str | Path | None = None, progress: bool = True, stream=sys.stderr,
         write: bool = True, restart: str | Path | None = None, profile: bool = False,
-        threads: int | None = None) -> Result:
-    """Run a deck to its end time; writes HDF5 + XDMF unless `write` is False.
+        threads: int | None = None, restart_with_changes: bool = False) -> Result:
+    """Run a deck to its end time; writes HDF5 + XDMF, and a checkpoint with each
+    snapshot, unless `write` is False.
 
     With `restart`, the run goes on from the checkpoint of that result file (the
-    last snapshot it wrote) and appends to it, or to a copy at `output`. `threads`
-    None means numba's setting. A scene below SERIAL_BELOW_BONDS runs the serial
-    builds on one thread whatever `threads` says: it is faster so, and the builds
-    agree to round-off only (sphdmg._jit, `superword`), so the numbers of a scene
-    depend on the deck alone, never on the thread count."""
+    last snapshot it wrote) and appends to it, or to a copy at `output`; a deck
+    whose physics differs from the checkpoint's is refused unless
+    `restart_with_changes`. `threads` None means numba's setting. A scene below
+    SERIAL_BELOW_BONDS runs the serial builds on one thread whatever `threads`
+    says: it is faster so, and the builds agree to round-off only (sphdmg._jit,
+    `superword`), so the numbers of a scene depend on the deck alone, never on
+    the thread count."""
     from ..io.recorder import Recorder
 
     started = wallclock.perf_counter()
@@ -73,20 +89,45 @@ def run(deck: Deck, output: str | Path | None = None, progress: bool = True, str
         sim = Simulation(scene=scene, params=params, damage_laws=compile_damage(deck, scene), backend=backend,
                          profile=profile)
         path = Path(output or params.output_file)
-        resume, e0 = None, None
+        resume = None
         if restart:
-            gauges = {g.name: ["time"] + g.record for g in scene.gauges}
-            *resume, e0 = _resume(sim, Path(restart), path, gauges)
+            resume = _resume(sim, Path(restart), path, params.deck_json, restart_with_changes, stream)
         recorder = Recorder(scene, ENERGY_KEYS, path if write else None, params.deck_json, scene.dim,
-                            damage=bool(sim.damage_laws), resume=resume,
-                            resume_after=sim.time if restart else None)
-        summary = _loop(sim, recorder, params, e0, bool(restart), progress, stream, started, threads_used)
+                            damage=bool(sim.damage_laws), resume=resume, warn=lambda text: print(text, file=stream))
+        summary = _loop(sim, recorder, params, resume, progress, stream, started, threads_used)
     return Result(summary=summary, gauges=recorder.gauge_arrays(), energy=recorder.energy_arrays(),
                   output=path if write else None, simulation=sim)
 
 
-def _loop(sim: Simulation, recorder, params: RunParameters, e0: float | None, restarted: bool, progress: bool,
-          stream, started: float, threads_used: int) -> dict:
+class _StopSignals:
+    """SIGINT and SIGTERM ask the loop to stop at the end of the step under way, so what
+    it saves is a whole step; a second SIGINT stops at once, and saves nothing new."""
+
+    SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+    def __init__(self):
+        self.requested = False
+
+    def _handle(self, signum, frame):
+        if self.requested and signum == signal.SIGINT:
+            raise KeyboardInterrupt
+        self.requested = True
+
+    @contextlib.contextmanager
+    def installed(self):
+        if threading.current_thread() is not threading.main_thread():
+            yield self  # signals reach the main thread only
+            return
+        before = {sig: signal.signal(sig, self._handle) for sig in self.SIGNALS}
+        try:
+            yield self
+        finally:
+            for sig, handler in before.items():
+                signal.signal(sig, handler)
+
+
+def _loop(sim: Simulation, recorder, params: RunParameters, resume, progress: bool, stream, started: float,
+          threads_used: int) -> dict:
     from ..io.progress import Progress
 
     end, every = params.end_time, params.output_every
@@ -95,43 +136,77 @@ def _loop(sim: Simulation, recorder, params: RunParameters, e0: float | None, re
     def sample_energy():
         recorder.sample_energy(state.time, sim.measure_energy())
 
-    if restarted:
-        next_snapshot = (np.floor(state.time / every * (1 + 1e-9)) + 1) * every
+    if resume is not None:
+        e0, first_dt = float(resume.attrs["energy_initial"]), float(resume.attrs["first_dt"])
+        next_snapshot = _next_snapshot(state.time, every)
     else:
         recorder.sample_gauges(state)
         sample_energy()
-        e0 = sim.ledger.total
-        recorder.snapshot(state, sim.checkpoint)
+        e0, first_dt = sim.ledger.total, sim.stable_dt()
         next_snapshot = every
+    guards = Guards(params, sim.timestep, first_dt, e0)
+
+    def checkpoint():
+        return {**sim.checkpoint(), "energy_initial": e0, "first_dt": first_dt}
+
+    if resume is None:
+        recorder.snapshot(state, checkpoint)
     bar = Progress(end, stream=stream, min_seconds=2.0 if progress else float("inf"))
-    status = "completed"
+    status, message = "completed", ""
+    # what is kept of the state a run stops in: "checkpoint" (a whole step, finite), "snapshot"
+    # (finite or not, to look at), or nothing (stopped inside a step)
+    keep = "checkpoint"
+    stop = _StopSignals()
     try:
-        while state.time < end * (1 - 1e-12):
-            dt = min(sim.stable_dt(), end - state.time)
-            sim.step(dt)
-            recorder.sample_gauges(state)
-            if state.step % 10 == 0 or state.time >= end * (1 - 1e-12):
-                sample_energy()
+        with stop.installed():
+            guards.before_run(state)
+            while state.time < end * (1 - 1e-12):
+                if stop.requested:
+                    status = "interrupted"
+                    break
+                dt = sim.stable_dt()
+                guards.before_step(state, dt)
+                sim.step(min(dt, end - state.time))
                 sim.check_finite()
-            clock("other")
-            if state.time >= next_snapshot * (1 - 1e-9):
-                recorder.snapshot(state, sim.checkpoint)
-                next_snapshot += every
-                clock("output")
-            bar.update(state.time, state.step)
+                recorder.sample_gauges(state)
+                if state.step % 10 == 0 or state.time >= end * (1 - 1e-12):
+                    sample_energy()
+                    guards.energy(sim.scene, state, sim.ledger)
+                clock("other")
+                if state.time >= next_snapshot * (1 - 1e-9):
+                    recorder.snapshot(state, checkpoint)
+                    next_snapshot = _next_snapshot(state.time, every)
+                    clock("output")
+                bar.update(state.time, state.step)
     except KeyboardInterrupt:
-        status = "interrupted"
-    except RunError:
-        status = "failed"
+        status, message, keep = "interrupted", "stopped inside a step", None
+    except GuardError as exc:
+        status, message = "failed", str(exc)
+        raise
+    except RunError as exc:
+        status, message, keep = "failed", str(exc), "snapshot"
+        raise
+    except BaseException as exc:
+        status, message, keep = "failed", f"{type(exc).__name__}: {exc}", None
         raise
     finally:
         bar.close()
-        if status != "completed":
+        if status != "completed" and keep is not None:
+            if keep == "checkpoint":
+                recorder.checkpoint(state, checkpoint)
             sample_energy()
-            recorder.snapshot(state, sim.checkpoint)  # keep the state the run reached
+            recorder.snapshot(state)  # the state the run reached, for a look; a restart drops it
         summary = _summary(sim, status, e0, wallclock.perf_counter() - started, threads_used)
+        if message:
+            summary["message"] = message
         recorder.close(summary)
     return summary
+
+
+def _next_snapshot(time: float, every: float) -> float:
+    """The first multiple of `every` after `time`: one formula for a run and its restart,
+    so both take their snapshots at the same steps."""
+    return float((np.floor(time / every * (1 + 1e-9)) + 1) * every)
 
 
 def _summary(sim: Simulation, status: str, e0: float, wall: float, threads_used: int) -> dict:

@@ -85,6 +85,7 @@ class Simulation:
             self.clock.profile.clear()  # setup and compilation are not the step's
         self._reset_power_books()
         self.measure_energy()
+        self.check_finite()  # a deck can start what no step could (and the check compiles here, not in the loop)
 
     # ------------------------------------------------------------------ the step
 
@@ -161,7 +162,11 @@ class Simulation:
         return self.clock.profile
 
     def check_finite(self):
+        """Raises RunError naming the first particle whose position, velocity or stress
+        is not finite."""
         n, st = self.scene.n, self.state
+        if not self.backend.count_not_finite(st.x, st.v, st.sigma, n):
+            return
         for name, arr in (("velocity", st.v[:n]), ("position", st.x[:n]), ("stress", st.sigma[:n])):
             bad = ~np.isfinite(arr.reshape(n, -1)).all(axis=1)
             if bad.any():
@@ -173,27 +178,38 @@ class Simulation:
 
     def checkpoint(self) -> dict:
         """Makes the state's persistent fields what a restart needs and returns the
-        checkpoint's attributes besides them: the clock and the ledger's accumulated work."""
+        checkpoint's attributes besides them: the ledger's accumulated work, the last
+        powers of its trapezoidal sums and the time of the first bond failure."""
         if self.damage_laws:
             self.damage_stage.prepare_checkpoint()
-        return {"time": self.state.time, "step": self.state.step, **self.ledger.accumulated()}
+        first = self.damage_stage.first_failure
+        return {**self.ledger.accumulated(), "hourglass_power": self.hourglass_work.last,
+                "damage_power": self.damage_work.last, "first_failure": -1.0 if first is None else first}
 
     def restore(self, attrs: dict, loaded: set[str]):
         """After io has loaded a checkpoint's persistent fields (`loaded`, by field name)
-        and its clock into the state: the ledger from its attributes, and every derived
-        field rebuilt."""
+        and its clock into the state: the ledger and the rest of `checkpoint()` from its
+        attributes, and every derived field rebuilt."""
         st = self.state
         if self.damage_laws:
             self.damage_stage.restore()
+            if attrs.get("first_failure", -1.0) >= 0.0:
+                self.damage_stage.first_failure = float(attrs["first_failure"])
         self.deformation.sound_speed_from_state()
         self.contact.invalidate()
         self.ledger.restore(attrs)
         # the force was taken with the mid-step velocity, which viscosity reads: the pass
-        # at dt 0 rebuilds what the force derives from, and the checkpoint's force stays
-        force = st.force.copy()
+        # at dt 0 rebuilds what the force derives from, and the checkpoint's force stays;
+        # and the rows whose bond set changed in the last step keep their flag
+        force, flagged = st.force.copy(), st.rate_from_velocities.copy()
         self.correction.run()
         self.compute_forces()
         if "force" in loaded:  # checkpoints of format 0 lack it: the pass at dt 0 stands in
             st.force[:] = force
+        if "rate_from_velocities" in loaded:
+            st.rate_from_velocities[:] = flagged
         self._reset_power_books()
+        if "hourglass_power" in attrs:
+            self.hourglass_work.last = float(attrs["hourglass_power"])
+            self.damage_work.last = float(attrs["damage_power"])
         self.measure_energy()

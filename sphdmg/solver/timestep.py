@@ -49,3 +49,31 @@ class TimeStepPolicy:
         if self.dt_max is not None:
             dt = min(dt, self.dt_max)
         return float(dt)
+
+    def limiting(self, state) -> str:
+        """Which limit sets the step now, and at which particle: for a run that stops
+        because the step shrank (or was never going to end)."""
+        s = self.scene
+        n = s.n
+        speed = speeds(state.v[:n])
+        with np.errstate(all="ignore"):
+            wave = self.cfl * s.h[:n] / (state.sound_speed[:n] + speed)
+        i = int(np.nanargmin(wave)) if np.isfinite(wave).any() else 0
+        springs = self.spring_dt(state.touching)
+        where = f"particle {i} (body '{s.body_names[s.body[i]]}')"
+        if not np.isfinite(wave[i]) or wave[i] <= springs:
+            return (f"the CFL limit at {where}: sound speed {state.sound_speed[i]:.4g} m/s, "
+                    f"speed {speed[i]:.4g} m/s, h {s.h[i]:.4g} m")
+        if springs == self.hourglass_limit:
+            return f"the hourglass springs' limit ({self.hourglass_limit:.4g} s)"
+        crowd = int(np.argmax(state.touching[:n]))
+        return (f"the contact springs' limit at particle {crowd} (body '{s.body_names[s.body[crowd]]}', "
+                f"pressed by {int(state.touching[crowd])})")
+
+
+def speeds(v: np.ndarray) -> np.ndarray:
+    """|v| of each row, without overflow for speeds past 1e154 (hostile decks reach them)."""
+    largest = np.abs(v).max(axis=1, initial=0.0)
+    with np.errstate(all="ignore"):
+        scaled = np.where(largest[:, None] > 0, v / np.where(largest > 0, largest, 1.0)[:, None], 0.0)
+        return largest * np.sqrt(np.einsum("ij,ij->i", scaled, scaled))

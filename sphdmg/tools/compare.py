@@ -90,7 +90,11 @@ def compare(deck_path, variants: dict[str, list[str]], output_dir, overrides: li
         quantity = quantity or recorded[0]
         if quantity not in recorded:
             raise DeckError([("--quantity", f"gauge {gauge!r} records {', '.join(recorded)}, not {quantity!r}")])
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:  # a file of that name, or a folder that cannot be made
+        raise DeckError([("--output-dir", f"expected a directory to write the runs into, got '{out}' "
+                                          f"({exc.strerror or exc})")]) from None
     rows, files, histories = [], [], {}
     for k, (label, deck) in enumerate(decks.items()):
         say(f"[{k + 1}/{len(decks)}] {label}")
