@@ -121,6 +121,11 @@ def _source_digest() -> str:
 
 
 _SOURCES = _source_digest()
+
+
+def source_digest() -> str:
+    """The digest of the sources the kernels compile from (what the caches are stamped with)."""
+    return _SOURCES
 _STAMP = "sphdmg-sources"
 _checked: set[str] = set()
 

@@ -68,7 +68,7 @@ def test_a_variant_that_does_not_validate_stops_the_comparison_before_any_run(tm
                      "-o", str(tmp_path), "--quiet"])
     assert code == 2
     assert capsys.readouterr().err.strip().endswith(
-        "elastic_bar_impact_1d.json (variant time.cfl=2):\n  time.cfl: must be at most 1.0, got 2")
+        "elastic_bar_impact_1d.json (variant time.cfl=2):\n  time.cfl: must be at most 0.5, got 2")
     assert not list(tmp_path.glob("*.h5"))
 
 

@@ -1,6 +1,6 @@
 """The contact pair list (core.contact) is searched again only when a particle has
 moved half its skin or a bond has failed; in between it must give the forces a
-fresh search gives."""
+fresh search gives, to the bit."""
 
 import numpy as np
 import pytest
@@ -36,9 +36,10 @@ def test_the_kept_pair_list_gives_the_forces_of_a_fresh_search(cracking):
         fresh = contact_pairs(sim.backend.scan_pairs, sim.state.x, s.body, s.contact_candidates, s.n, s.dim, s.contact_allowed, s.contact_distance,
                               0.0, s.offsets, s.neighbours, sim.state.damage)
         expected, got = _contact_only(sim, fresh), _contact_only(sim, kept)
-        assert np.allclose(got[0], expected[0], rtol=0, atol=1e-12 * max(np.abs(expected[0]).max(), 1.0))
-        assert np.allclose(got[1], expected[1], rtol=0, atol=1e-12 * max(np.abs(expected[1]).max(), 1e-30))
-        assert np.array_equal(got[2], expected[2])
+        # to the bit: each row is sorted, so a list searched elsewhere sums in the same order (a restart
+        # searches anew, and must go on as the run it continues)
+        for got_term, expected_term in zip(got, expected):
+            assert np.array_equal(got_term, expected_term)
         touched = max(touched, int(expected[2].sum()))
     assert touched > 0, "the slab must press the block"
     assert (sim.state.damage >= 1.0).any() == cracking, "bonds must fail, which searches again"

@@ -293,7 +293,8 @@ def test_a_run_restored_while_bonds_grow_goes_on_as_the_one_not_stopped(tmp_path
     growing = (whole.state.damage > 0) & (whole.state.damage < 1)
     assert growing.any() and (whole.state.damage >= 1).any(), "the checkpoint must fall while bonds grow"
     path = tmp_path / "stopped.checkpoint.h5"  # through the file
-    write_checkpoint(path, whole.state, whole.checkpoint(), snapshots=1, result_file="stopped.h5", deck_json="{}",
+    attrs = {**whole.checkpoint(), "energy_initial": 0.0, "first_dt": 1e-9}  # the run loop's own two
+    write_checkpoint(path, whole.state, attrs, snapshots=1, result_file="stopped.h5", deck_json="{}",
                      gauges={}, energy={})
     restored = Simulation(deck)
     checkpoint = read_checkpoint(path)

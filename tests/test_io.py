@@ -158,7 +158,7 @@ def _write(path, state, **attrs):
     from sphdmg.io.checkpoint import write_checkpoint
 
     t = np.arange(state.step + 1) * 1e-8
-    write_checkpoint(path, state, {"energy_initial": 1.5, **attrs}, snapshots=3, result_file="run.h5",
+    write_checkpoint(path, state, {"energy_initial": 1.5, "first_dt": 1e-8, **attrs}, snapshots=3, result_file="run.h5",
                      deck_json=json.dumps(DECK), gauges={"front": {"time": t, "stress_xx": -t}},
                      energy={"time": t[::10], "total": np.ones_like(t[::10])})
 

@@ -81,6 +81,10 @@ def cross_check(deck: m.Deck, base_dir: Path, max_particles: int | None = None) 
     issues = _range_issues(deck)
     if issues:
         return issues  # extents or masses beyond float range: every later check would compute with inf
+    if deck.time.cfl * deck.kernel.h_factor > 1.0:
+        # dt = cfl h / c: past one spacing's wave transit a step outruns the stencil (docs/decisions.md, Stability)
+        issues.append(("time.cfl", f"expected at most 1 / kernel.h_factor = {1 / deck.kernel.h_factor:.3g} with "
+                                   f"h_factor {deck.kernel.h_factor:g}, got {deck.time.cfl:g}"))
     dim = deck.dimension
     materials = ", ".join(deck.materials)
     table = material_models()

@@ -112,7 +112,8 @@ class Kernel(Model):
 
 class Time(Model):
     end: PositiveTime = Field(description="simulated end time")
-    cfl: Real = Field(0.3, gt=0, le=1.0, description="dt = cfl * min h / (c + |v|)")
+    # the bounds come from the largest CFL measured stable (docs/decisions.md, Stability)
+    cfl: Real = Field(0.3, gt=0, le=0.5, description="dt = cfl * min h / (c + |v|); cfl * kernel.h_factor at most 1")
     dt: quantity("time", gt=0) | None = Field(None, description="fixed time step instead of the CFL estimate (still capped by it)")
 
 

@@ -44,14 +44,30 @@ class Guards:
 
     def energy(self, scene, state, ledger):
         """The total energy, less the work the boundaries did, may not rise past
-        guards.energy_growth of the initial (or of the energy in motion, where that is larger)."""
+        guards.energy_growth of the initial (or of the boundary work, where that is
+        larger), and neither the hourglass springs nor viscosity may give the motion that much.
+        Measured against what the run started with and was given, never against the
+        energy in motion now, which is what grows in a run that runs away; and the
+        terms one by one, because a spring that pumps energy in books it as negative
+        absorbed work, which keeps the total flat."""
+        scale = max(abs(self.energy_initial), abs(ledger.boundary_work))
+        if scale == 0.0:
+            return
+        limit = self.params.energy_growth * scale
         rise = ledger.total - ledger.boundary_work - self.energy_initial
-        scale = max(abs(self.energy_initial), ledger.kinetic + ledger.strain, 1e-300)
-        if not rise <= self.params.energy_growth * scale:
-            speed = speeds(state.v[: scene.n])
-            i = int(np.nanargmax(speed)) if np.isfinite(speed).any() else 0
-            raise GuardError(f"step {state.step} (t = {state.time:.6g} s): the total energy rose by "
-                             f"{100 * rise / scale:.4g} % (from {self.energy_initial:.6g} J to {ledger.total:.6g} J, "
-                             f"boundary work {ledger.boundary_work:.4g} J), past guards.energy_growth = "
-                             f"{100 * self.params.energy_growth:g} %; the fastest particle is {i} (body "
-                             f"'{scene.body_names[scene.body[i]]}') at {speed[i]:.4g} m/s")
+        # the terms that only take energy from the motion (damage's withheld work may give some back)
+        given = {name: -getattr(ledger, name) for name in ("hourglass", "viscous")}
+        source, amount = max(given.items(), key=lambda item: item[1])
+        if rise <= limit and amount <= limit:
+            return
+        speed = speeds(state.v[: scene.n])
+        i = int(np.nanargmax(speed)) if np.isfinite(speed).any() else 0
+        if rise > limit:
+            what = (f"the total energy rose by {100 * rise / scale:.4g} % (from {self.energy_initial:.6g} J to "
+                    f"{ledger.total:.6g} J, boundary work {ledger.boundary_work:.4g} J)")
+        else:
+            what = (f"the {source} term gave the motion {amount:.4g} J, {100 * amount / scale:.4g} % of "
+                    f"{'the initial energy' if scale == abs(self.energy_initial) else 'the boundary work'}")
+        raise GuardError(f"step {state.step} (t = {state.time:.6g} s): {what}, past guards.energy_growth = "
+                         f"{100 * self.params.energy_growth:g} %; the fastest particle is {i} (body "
+                         f"'{scene.body_names[scene.body[i]]}') at {speed[i]:.4g} m/s")

@@ -86,8 +86,10 @@ def run(deck: Deck, output: str | Path | None = None, progress: bool = True, str
     params = RunParameters.from_deck(deck)
     backend = backend_for(scene, threads)
     with backend.threads_set() as threads_used:
+        compiled = _compiling_notice(stream if progress else None)
         sim = Simulation(scene=scene, params=params, damage_laws=compile_damage(deck, scene), backend=backend,
                          profile=profile)
+        _touch(compiled)
         path = Path(output or params.output_file)
         resume = None
         if restart:
@@ -97,6 +99,31 @@ def run(deck: Deck, output: str | Path | None = None, progress: bool = True, str
         summary = _loop(sim, recorder, params, resume, progress, stream, started, threads_used)
     return Result(summary=summary, gauges=recorder.gauge_arrays(), energy=recorder.energy_arrays(),
                   output=path if write else None, simulation=sim)
+
+
+def _compiling_notice(stream) -> Path | None:
+    """The first run of these sources on this machine compiles the kernels, for a minute
+    or two of silence: say so, once. Returns the mark to set when it is done."""
+    from .._jit import source_digest
+    from ..core.drivers import cache_dir
+
+    mark = cache_dir() / f"compiled-{source_digest()[:16]}"
+    if mark.exists():
+        return None
+    if stream is not None:
+        print("compiling the solver's kernels for this machine: once, about 1-2 minutes; "
+              "later runs load them from the cache", file=stream)
+    return mark
+
+
+def _touch(mark: Path | None) -> None:
+    if mark is None:
+        return
+    try:
+        mark.parent.mkdir(parents=True, exist_ok=True)
+        mark.touch()
+    except OSError:  # a cache that cannot be written: numba's cannot either, and every run compiles
+        pass
 
 
 class _StopSignals:
@@ -168,6 +195,7 @@ def _loop(sim: Simulation, recorder, params: RunParameters, resume, progress: bo
                 guards.before_step(state, dt)
                 sim.step(min(dt, end - state.time))
                 sim.check_finite()
+                clock("finite check")
                 recorder.sample_gauges(state)
                 if state.step % 10 == 0 or state.time >= end * (1 - 1e-12):
                     sample_energy()

@@ -23,16 +23,22 @@ MARK = "@@stability "
 
 def run_case(case: dict) -> dict:
     """outcome: "completed" (and every position, velocity, stress, damage and energy
-    finite), "aborted" (a RunError, its message), "silent-nan" (completed, but something
-    is not finite), or "error" (any other exception, its traceback)."""
+    finite), "aborted" (a RunError, its message), "refused" (the deck's validation
+    refused the case, its message), "silent-nan" (completed, but something is not
+    finite), or "error" (any other exception, its traceback)."""
+    from sphdmg.deck.load import DeckError
     from sphdmg.solver import RunError, Simulation, run
 
     from .scenes import impact_deck
 
     args = {k: v for k, v in case.items() if k != "id"}
     started = time.perf_counter()
-    deck = impact_deck(**args)
     out = {"id": case["id"]}
+    try:
+        deck = impact_deck(**args)
+    except DeckError as exc:
+        out.update(outcome="refused", message=str(exc), wall=time.perf_counter() - started)
+        return out
     try:
         probe = Simulation(deck)
         out["dt0_set_by"] = probe.timestep.limiting(probe.state).split(":")[0]

@@ -6,11 +6,11 @@ at 10 m/s, 100 m/s, 1 km/s and 3 km/s, h_factor 1.1, 1.3 and 2.0, CFL 0.05 to 1.
 (scenes.impact_deck). Figure: the outcome of each case. It must be "completed" with
 every position, velocity, stress, damage and energy finite, or "aborted" by a RunError
 whose message names its cause (a quantity that is not finite, or the guard that
-tripped). Never a hang (no case may take longer than DEADLINE seconds), never a
-silent NaN, never another exception. The cases run in a subprocess
-(impact_runner.py), so that a hung one can be stopped and named. The default lane
-runs ten cases of 364 particles to 2 us; the slow lane the whole matrix, at that size
-and (CFL 0.3) at 1000 particles to 3 us.
+tripped), or refused by the deck's validation before it starts. Never a hang (no case
+may take longer than DEADLINE seconds), never a silent NaN, never another exception.
+The cases run in a subprocess (impact_runner.py), so that a hung one can be stopped
+and named. The default lane runs ten cases of 364 particles to 2 us; the slow lane the
+whole matrix, at that size and (CFL 0.3) at 1000 particles to 3 us.
 
 **The largest stable CFL.** A steel bar at 100 m/s onto a rigid wall (scenes.wall_impact:
 a symmetry plane, so no contact springs cap the step), 40 wave transits. Figures: the
@@ -18,7 +18,9 @@ energy drift max |E(t) - E(0)| / E(0), and the net work the hourglass springs di
 motion, -min hourglass(t) / E(0); a CFL is stable when both are <= 1 % and the run
 completes. Without hourglass control only the CFL limit sets the step, so a bisection
 on the CFL finds where it stops being stable; the slow lane bisects at h_factor 1.1,
-1.3, 2.0 and 3.0 and asserts that the default CFL (0.3) lies below each limit.
+1.3, 2.0 and 3.0 (and at 1.3 with hourglass control, whose springs cap the step) and
+asserts that the default CFL (0.3) lies below each limit. A CFL the deck refuses counts
+as not stable, so the bisection still works once validation bounds the CFL.
 """
 
 from __future__ import annotations
@@ -34,6 +36,7 @@ from pathlib import Path
 
 import pytest
 
+from sphdmg.deck.load import DeckError
 from sphdmg.solver import RunError, run
 from sphdmg.solver.guards import GuardError
 
@@ -55,7 +58,7 @@ LAWS = ("cochran_banner", "max_stress")
 
 
 def _case(law, speed, h_factor, cfl, size="ci"):
-    return {"id": f"{law}-{speed:g}m/s-h{h_factor:g}-cfl{cfl:g}-{size}", "law": law, "speed": speed,
+    return {"id": f"{law}-{speed:g}mps-h{h_factor:g}-cfl{cfl:g}-{size}", "law": law, "speed": speed,
             "h_factor": h_factor, "cfl": cfl, "size": size}
 
 
@@ -120,7 +123,7 @@ def _run_cases(cases: list[dict], deadline: float = DEADLINE) -> dict[str, dict]
 
 def _check_outcome(result: dict):
     outcome = result["outcome"]
-    if outcome == "completed":
+    if outcome in ("completed", "refused"):
         return
     assert outcome == "aborted", f"{outcome}: {result.get('message')}"
     assert any(cause in result["message"] for cause in CAUSES), f"an abort that names no cause: {result['message']}"
@@ -151,16 +154,16 @@ def slow_impacts():
 
 @pytest.mark.parametrize("case", CI_CASES, ids=[c["id"] for c in CI_CASES])
 def test_impact_ends_cleanly(ci_impacts, case):
-    """Outcome "completed" with everything finite, or "aborted" naming its cause; no hang
-    (DEADLINE), no silent NaN, no other exception."""
+    """Outcome "completed" with everything finite, "aborted" naming its cause, or "refused"
+    by the deck; no hang (DEADLINE), no silent NaN, no other exception."""
     _check_outcome(ci_impacts[case["id"]])
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("case", SLOW_CASES, ids=[c["id"] for c in SLOW_CASES])
 def test_impact_matrix_ends_cleanly(slow_impacts, case):
-    """Outcome "completed" with everything finite, or "aborted" naming its cause; no hang
-    (DEADLINE), no silent NaN, no other exception."""
+    """Outcome "completed" with everything finite, "aborted" naming its cause, or "refused"
+    by the deck; no hang (DEADLINE), no silent NaN, no other exception."""
     _check_outcome(slow_impacts[case["id"]])
 
 
@@ -178,10 +181,11 @@ MOST_DRIFT = 0.01
 
 
 def _elastic(cfl: float, hourglass: float, h_factor: float) -> dict:
-    """The wall impact's figures, or {"aborted": message} when a RunError stops it."""
+    """The wall impact's figures, or {"aborted": message} when the deck refuses it or a
+    RunError stops it."""
     try:
         result = run(wall_impact(cfl, hourglass, h_factor), write=False, progress=False)
-    except RunError as exc:
+    except (DeckError, RunError) as exc:
         return {"aborted": str(exc), "stable": False}
     f = energy_figures(result.energy)
     f["stable"] = f["finite"] and f["drift"] <= MOST_DRIFT and f["hourglass_given"] <= MOST_DRIFT
@@ -198,10 +202,16 @@ def test_default_cfl_keeps_the_energy_of_an_elastic_impact(hourglass):
 
 
 def test_a_step_past_the_stable_limit_aborts_cleanly():
-    """Wall impact at CFL 1.0, h_factor 2.0, no hourglass control, which the deck accepts:
-    the run must stop with a GuardError naming guards.energy_growth, not end in NaN."""
+    """Wall impact at CFL 1.0, h_factor 2.0, no hourglass control: the run must stop with
+    a GuardError naming guards.energy_growth, not end in NaN; or the deck's validation
+    refuse the CFL (then nothing runs)."""
+    try:
+        deck = wall_impact(1.0, 0.0, 2.0)
+    except DeckError as exc:
+        assert "cfl" in str(exc) or "h_factor" in str(exc), exc
+        return
     with pytest.raises(GuardError, match=r"guards\.energy_growth"):
-        run(wall_impact(1.0, 0.0, 2.0), write=False, progress=False)
+        run(deck, write=False, progress=False)
 
 
 @pytest.mark.xfail(strict=True, reason=(

@@ -15,8 +15,8 @@ Figures, at the end of the pull:
 
 No figure may be NaN and the run must complete (the run loop checks every step).
 Tolerances, with hourglass control: nearest-neighbour ratio >= 0.75 (the lateral stretch
-of about 0.89 less 2 % noise, with margin for the waves of the pull), non-affine
-departure <= 0.25 spacings. Without hourglass control the zero-energy modes are free,
+of St Venant-Kirchhoff in uniaxial stress, sqrt(1 - 2 nu E_11) = 0.89 at 30 %, less 2 %
+noise, with margin for the waves of the pull), non-affine departure <= 0.25 spacings. Without hourglass control the zero-energy modes are free,
 so only "no NaN, no particles on top of each other" (ratio > 0) is asserted, and the
 hourglass control must shrink the non-affine departure at least twofold.
 
