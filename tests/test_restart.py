@@ -203,3 +203,16 @@ def test_a_restart_refuses_a_deck_whose_physics_changed(tmp_path):
                        capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     assert "changed: time.cfl" in r.stderr
+
+
+def test_a_restart_after_the_last_checkpoint_keeps_the_whole_result(tmp_path):
+    """Killed after its last snapshot, or restarted when it had finished: nothing is left to
+    step, and the rebuilt result file must still hold every history."""
+    deck, sets = FLYER_1D
+    reference, again = tmp_path / "reference.h5", tmp_path / "again.h5"
+    sets = sets + ["time.end=1 us"]
+    assert _run(deck, sets, reference, 1).returncode == 0
+    assert _run(deck, sets, again, 1).returncode == 0
+    r = subprocess.run(_command(deck, sets, "--restart", str(again), "--threads=1"), capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert differences(reference, again) == []

@@ -85,6 +85,8 @@ def check_output_path(path, deck_path, force: bool = False, what: str = "output.
             which = "the result" if target == path else f"the file '{target.name}' it writes beside the result"
             raise OutputPathError(f"{shown}: {which} would overwrite the deck '{deck_path}'; "
                                   f"expected another file name (or --force)")
+    if not force:
+        _check_companions(path, shown)
     if not os.path.lexists(path):
         return path
     real = Path(os.path.realpath(path))
@@ -98,3 +100,36 @@ def check_output_path(path, deck_path, force: bool = False, what: str = "output.
                               f"the attributes {' and '.join(RESULT_ATTRS)}), so the run would destroy it; "
                               f"expected a new file name, or an earlier result (or --force)")
     return path
+
+
+def _check_companions(path: Path, shown: str) -> None:
+    """The XDMF and the checkpoint a run writes beside its result replace what is there:
+    refuse when that is not a run's own."""
+    from .checkpoint import KIND, checkpoint_path
+
+    xdmf, checkpoint = path.with_suffix(".xdmf"), checkpoint_path(path)
+    if os.path.lexists(xdmf) and not _is_own_xdmf(xdmf, path.name):
+        raise OutputPathError(f"{shown}: '{xdmf.name}' beside it exists and is not the XDMF of a sphdmg result "
+                              f"named '{path.name}', and the run would replace it; expected another file name "
+                              f"(or --force)")
+    if os.path.lexists(checkpoint):
+        import h5py
+
+        try:
+            with h5py.File(checkpoint, "r") as f:
+                ours = f.attrs.get("kind") == KIND
+        except Exception:  # as in is_result_file
+            ours = False
+        if not ours:
+            raise OutputPathError(f"{shown}: '{checkpoint.name}' beside it exists and is not a sphdmg checkpoint, "
+                                  f"and the run would replace it; expected another file name (or --force)")
+
+
+def _is_own_xdmf(xdmf: Path, result_name: str) -> bool:
+    """Whether `xdmf` is the XDMF a sphdmg run wrote for a result named `result_name`."""
+    try:
+        with open(xdmf, "rb") as handle:
+            head = handle.read(1 << 16)
+    except OSError:
+        return False
+    return head.lstrip().startswith(b"<?xml") and f"{result_name}:/snapshots/".encode() in head

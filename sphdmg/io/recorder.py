@@ -79,6 +79,9 @@ class Recorder:
             self.writer = OutputWriter(path, deck_json, scene.body_names, dimension,
                                        keep_snapshots=resume.snapshots if resume is not None else None,
                                        warn=warn or (lambda text: None))
+            if resume is not None:  # the rebuilt file has its histories even if no snapshot follows
+                self.writer.write_gauges(self.gauge_arrays())
+                self.writer.write_energy(self.energy_arrays())
 
     def sample_gauges(self, state):
         for g in self.scene.gauges:

@@ -161,6 +161,8 @@ def _loop(sim: Simulation, recorder, params: RunParameters, resume, progress: bo
     state, clock = sim.state, sim.clock
 
     def sample_energy():
+        if recorder.energy["time"] and recorder.energy["time"][-1] == state.time:
+            return  # sampled at this step already (a run stopped right after its energy check)
         recorder.sample_energy(state.time, sim.measure_energy())
 
     if resume is not None:

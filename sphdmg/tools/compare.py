@@ -95,10 +95,18 @@ def compare(deck_path, variants: dict[str, list[str]], output_dir, overrides: li
     except OSError as exc:  # a file of that name, or a folder that cannot be made
         raise DeckError([("--output-dir", f"expected a directory to write the runs into, got '{out}' "
                                           f"({exc.strerror or exc})")]) from None
+    from ..io.output_paths import OutputPathError, check_output_path
+
+    paths = [out / f"{deck_path.stem}_{k}.h5" for k in range(len(decks))]
+    for path in paths:  # before the first run: a refusal must not come half-way through a study
+        try:
+            check_output_path(path, deck_path, what="--output-dir")
+        except OutputPathError as exc:
+            raise DeckError([("--output-dir", str(exc))]) from None
     rows, files, histories = [], [], {}
     for k, (label, deck) in enumerate(decks.items()):
         say(f"[{k + 1}/{len(decks)}] {label}")
-        path = out / f"{deck_path.stem}_{k}.h5"
+        path = paths[k]
         try:
             result = run(deck, output=path, progress=progress)
             summary, status = result.summary, result.summary["status"]

@@ -251,3 +251,31 @@ def test_check_output_path_rules(tmp_path, result):
     with pytest.raises(OutputPathError, match="would overwrite the deck"):
         check_output_path(tmp_path / "hard.json", deck)
     assert check_output_path(tmp_path / "hard.json", deck, force=True)
+
+
+def test_a_foreign_file_beside_the_result_is_not_replaced(tmp_path, capsys):
+    from sphdmg import cli
+
+    bar, out = str(EXAMPLES / "elastic_bar_impact_1d.json"), tmp_path / "run.h5"
+    short = ["--quiet", "--set=time.end=0.1 us"]
+    (tmp_path / "run.xdmf").write_text("<notes of my own/>")
+    assert cli.main(["run", bar, "-o", str(out), *short]) == 2
+    assert "'run.xdmf' beside it exists and is not the XDMF of a sphdmg result" in capsys.readouterr().err
+    (tmp_path / "run.xdmf").unlink()
+    (tmp_path / "run.checkpoint.h5").write_text("not a checkpoint")
+    assert cli.main(["run", bar, "-o", str(out), *short]) == 2
+    assert "'run.checkpoint.h5' beside it exists and is not a sphdmg checkpoint" in capsys.readouterr().err
+    assert cli.main(["run", bar, "-o", str(out), "--force", *short]) == 0
+    assert cli.main(["run", bar, "-o", str(out), *short]) == 0  # its own XDMF and checkpoint are replaced
+
+
+def test_compare_refuses_to_write_a_variant_over_a_foreign_file(tmp_path, capsys):
+    from sphdmg import cli
+
+    (tmp_path / "elastic_bar_impact_1d_1.h5").write_text("results of another program")
+    code = cli.main(["compare", str(EXAMPLES / "elastic_bar_impact_1d.json"), "--vary", "time.cfl=0.2,0.3",
+                     "-o", str(tmp_path), "--quiet"])
+    err = capsys.readouterr().err
+    assert code == 2 and "Traceback" not in err
+    assert "--output-dir: --output-dir '" in err and "elastic_bar_impact_1d_1.h5' exists and is not a sphdmg result" in err
+    assert not (tmp_path / "elastic_bar_impact_1d_0.h5").exists()  # refused before the first run
