@@ -54,12 +54,16 @@ FIELDS = (
     Field("Linv", WITH_GHOSTS, (3, 3), doc="inverse of the reference correction L"),
     Field("supported", WITH_GHOSTS, dtype=np.bool_, doc="L is well conditioned: F is defined"),
     Field("F", WITH_GHOSTS, (3, 3), initial=lambda state, scene: np.eye(3), doc="deformation gradient"),
-    Field("J", WITH_GHOSTS, initial=1.0, doc="det F"),
+    # kept, as the two below: the step ends with the values of its deformation pass, which ran
+    # before its damage stage changed the bonds, and a restore, whose pass runs on the new
+    # bonds, cannot rebuild them (the next step's volume change, time step and energy read them)
+    Field("J", WITH_GHOSTS, persistent=True, initial=1.0, since_version=2, doc="det F"),
     Field("M", WITH_GHOSTS, (3, 3), doc="P L^-1, what the force pass reads"),
     # ghosts' rows are mirrored only when damage laws read them
     Field("sigma", WITH_GHOSTS, (3, 3), doc="Cauchy stress"),
-    Field("stored_energy", PARTICLES, doc="elastic strain or internal energy per reference volume"),
-    Field("sound_speed", WITH_GHOSTS, initial=lambda state, scene: scene.wave_speed),
+    Field("stored_energy", PARTICLES, persistent=True, since_version=2,
+          doc="elastic strain or internal energy per reference volume"),
+    Field("sound_speed", WITH_GHOSTS, persistent=True, since_version=2, initial=lambda state, scene: scene.wave_speed),
     Field("hourglass_force", PARTICLES, (3,)),
     Field("viscous_heat", PARTICLES),
     Field("contact_energy", WITH_GHOSTS),

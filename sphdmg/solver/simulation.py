@@ -19,6 +19,10 @@ from .stages import BondForces, Contact, Correction, DamageStage, DeformationAnd
 from .timestep import TimeStepPolicy
 
 
+# persistent fields that the pass at dt 0 of a restore writes too: the checkpoint's values win
+KEPT_OVER_RESTORE = ("force", "rate_from_velocities", "J", "sound_speed", "stored_energy")
+
+
 class RunError(RuntimeError):
     """A run that failed: which step, which particle, which quantity."""
 
@@ -195,19 +199,20 @@ class Simulation:
             self.damage_stage.restore()
             if attrs.get("first_failure", -1.0) >= 0.0:
                 self.damage_stage.first_failure = float(attrs["first_failure"])
-        self.deformation.sound_speed_from_state()
         self.contact.invalidate()
         self.ledger.restore(attrs)
         # the force was taken with the mid-step velocity, which viscosity reads: the pass
         # at dt 0 rebuilds what the force derives from, and the checkpoint's force stays;
         # and the rows whose bond set changed in the last step keep their flag
-        force, flagged = st.force.copy(), st.rate_from_velocities.copy()
+        # (solver.fields says why each of the others is kept)
+        n = self.scene.n
+        kept = {name: getattr(st, name)[:n].copy() for name in KEPT_OVER_RESTORE if name in loaded}
         self.correction.run()
         self.compute_forces()
-        if "force" in loaded:  # checkpoints of format 0 lack it: the pass at dt 0 stands in
-            st.force[:] = force
-        if "rate_from_velocities" in loaded:
-            st.rate_from_velocities[:] = flagged
+        for name, values in kept.items():  # older checkpoints lack some: the pass at dt 0 stands in
+            getattr(st, name)[:n] = values
+        if self.ghosts.active:
+            self.ghosts.deformation()  # the ghosts' copies of J and the sound speed
         self._reset_power_books()
         if "hourglass_power" in attrs:
             self.hourglass_work.last = float(attrs["hourglass_power"])

@@ -23,7 +23,6 @@ import numpy as np
 from ..core.contact import SKIN, contact_pairs
 from ..core.damage import lattice_area_scale
 from ..core.kinematics import deformation_pass
-from ..materials.base import SOUND_SPEED
 
 
 class Ghosts:
@@ -100,11 +99,6 @@ class DeformationAndStress:
                      st.Linv, st.supported, s.material, s.model, s.stiffness, s.params, s.axes,
                      st.rate_from_velocities, st.F, st.J, st.M, st.sigma, st.deviator, st.material_state,
                      st.stored_energy, st.sound_speed, self.need_rate)
-
-    def sound_speed_from_state(self):
-        """After a restore: a particle without support keeps the sound speed of its last update."""
-        st = self.state
-        st.sound_speed[: self.scene.n][self.rate_form] = st.material_state[self.rate_form, SOUND_SPEED]
 
 
 class Contact:
