@@ -216,10 +216,9 @@ def test_a_step_past_the_stable_limit_aborts_cleanly():
 
 @pytest.mark.xfail(strict=True, reason=(
     "at h_factor 1.1 the 3D hourglass springs (coefficient 10) feed the motion: at CFL 0.3 they "
-    "do net work of 64 E(0) on it over 40 wave transits and the ledger's total drifts by 300 %, "
-    "yet the run completes, because the ledger books that work as negative absorbed work and "
-    "guards.energy_growth measures the rise against the energy in motion; CFL 0.05 still drifts "
-    "5 %, so it is not the time step"))
+    "do net work of 64 E(0) on it over 40 wave transits and the ledger's total drifts by 300 %; "
+    "the energy guard now stops the run when the hourglass term gives the motion 10 % of E(0), "
+    "but the springs still feed it; CFL 0.05 still drifts 5 %, so it is not the time step"))
 def test_hourglass_springs_do_not_feed_an_elastic_impact_at_h_1_1():
     """Wall impact at CFL 0.3, h_factor 1.1, hourglass 10: energy drift <= 1 % and
     hourglass springs give <= 1 % of E(0)."""

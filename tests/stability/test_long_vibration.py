@@ -83,10 +83,10 @@ def test_oscillating_plate_keeps_its_energy_for_10_5_steps():
 @pytest.mark.parametrize("hourglass", [
     pytest.param(10.0, marks=pytest.mark.xfail(strict=True, reason=(
         "3D hourglass springs (coefficient 10) feed energy into the motion: the net work they do "
-        "on it passes 1 % of E(0) at step 19650 (t = 1.13 ms) and grows exponentially until "
-        "guards.energy_growth stops the run at step 30950, the energy in motion 1.6e8 E(0) and a "
-        "particle at 18 km/s; at CFL 0.1 the same happens at the same simulated time (1 % at "
-        "1.17 ms), so it is not the time step"))),
+        "on it passes 1 % of E(0) at step 19650 (t = 1.13 ms) and grows exponentially, until the "
+        "energy guard stops the run on the hourglass term (the guard before it, measured against "
+        "the energy in motion, waited until step 30950 and 1.6e8 E(0)); at CFL 0.1 the same "
+        "happens at the same simulated time (1 % at 1.17 ms), so it is not the time step"))),
     0.0])
 def test_free_bar_keeps_its_energy_for_10_5_steps(hourglass):
     """The 3D bar, 10^5 steps: energy drift <= 1 %, hourglass springs give <= 1 % of E(0)."""
