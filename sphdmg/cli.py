@@ -140,15 +140,13 @@ def _cmd_validate(args) -> int:
 
 def _cmd_run(args) -> int:
     from .deck.load import load_deck
-    from .solver import RestartError, RunError, format_profile, format_summary, run
-
     from .io.checkpoint import checkpoint_path, result_path
+    from .io.output_paths import OutputPathError, check_output_path
+    from .solver import RestartError, RunError, format_profile, format_summary, run
 
     # a restart appends to the result file it starts from, unless -o names another
     restart_output = result_path(args.restart) if args.restart else None
     deck = load_deck(args.deck, args.set, output=args.output or restart_output)
-    from .io.output_paths import OutputPathError, check_output_path
-
     try:
         check_output_path(deck.output.file, args.deck, args.force,
                           "--output" if args.output else "--restart" if args.restart else "output.file")
@@ -164,7 +162,7 @@ def _cmd_run(args) -> int:
     except RunError as exc:
         print(f"run failed: {exc}", file=sys.stderr)
         return _fail(_going_on(args, deck.output.file), EXIT_FAILED)
-    except (Exception, MemoryError) as exc:  # a bug, or what the machine lacks: one line, the traceback on request
+    except Exception as exc:  # a bug, or memory the machine lacks: one line, the traceback on request
         if os.environ.get("SPHDMG_TRACEBACK"):
             raise
         print(f"run failed: {type(exc).__name__}: {' '.join(str(exc).split())} "
