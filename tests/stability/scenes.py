@@ -10,6 +10,7 @@ from __future__ import annotations
 import contextlib
 
 import numpy as np
+import pytest
 
 from sphdmg.deck.load import parse_deck
 from sphdmg.setup import geometry
@@ -197,3 +198,9 @@ def impact_deck(law: str, speed: float, h_factor: float, cfl: float, size: str =
         "contact": [{"bodies": ["projectile", "plate"]}],
         "output": {"file": "unused.h5", "every": end},
     })
+
+
+def hourglass_on_and_off(unstable_because: str) -> list:
+    """The hourglass coefficients a long 3D run is tried with: the default 10, which 3D runs
+    do not survive yet (a strict xfail giving the measured reason), and 0."""
+    return [pytest.param(10.0, marks=pytest.mark.xfail(strict=True, reason=unstable_because)), 0.0]

@@ -23,7 +23,7 @@ from sphdmg.deck.load import load_deck
 from sphdmg.solver import Simulation, run
 from sphdmg.solver.guards import GuardError
 
-from .scenes import energy_figures, free_bar
+from .scenes import energy_figures, free_bar, hourglass_on_and_off
 
 pytestmark = pytest.mark.validation  # whole runs (the lanes: tests/conftest.py)
 
@@ -80,14 +80,12 @@ def test_oscillating_plate_keeps_its_energy_for_10_5_steps():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("hourglass", [
-    pytest.param(10.0, marks=pytest.mark.xfail(strict=True, reason=(
-        "3D hourglass springs (coefficient 10) feed energy into the motion: the net work they do "
-        "on it passes 1 % of E(0) at step 19650 (t = 1.13 ms) and grows exponentially, until the "
-        "energy guard stops the run on the hourglass term (the guard before it, measured against "
-        "the energy in motion, waited until step 30950 and 1.6e8 E(0)); at CFL 0.1 the same "
-        "happens at the same simulated time (1 % at 1.17 ms), so it is not the time step"))),
-    0.0])
+@pytest.mark.parametrize("hourglass", hourglass_on_and_off(
+    "3D hourglass springs (coefficient 10) feed energy into the motion: the net work they do "
+    "on it passes 1 % of E(0) at step 19650 (t = 1.13 ms) and grows exponentially, until the "
+    "energy guard stops the run on the hourglass term (the guard before it, measured against "
+    "the energy in motion, waited until step 30950 and 1.6e8 E(0)); at CFL 0.1 the same "
+    "happens at the same simulated time (1 % at 1.17 ms), so it is not the time step"))
 def test_free_bar_keeps_its_energy_for_10_5_steps(hourglass):
     """The 3D bar, 10^5 steps: energy drift <= 1 %, hourglass springs give <= 1 % of E(0)."""
     _ring(_bar(hourglass, SLOW_STEPS), SLOW_STEPS, f"bar, hourglass {hourglass:g}")

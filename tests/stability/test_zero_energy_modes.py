@@ -26,7 +26,7 @@ import pytest
 
 from sphdmg.solver import Simulation
 
-from .scenes import unstressed_block
+from .scenes import hourglass_on_and_off, unstressed_block
 
 pytestmark = pytest.mark.validation  # thousands of steps of a 3D scene (the lanes: tests/conftest.py)
 
@@ -79,14 +79,11 @@ def test_a_perturbed_particle_stays_bounded(hourglass):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("hourglass", [
-    pytest.param(10.0, marks=pytest.mark.xfail(strict=True, reason=(
-        "3D hourglass springs (coefficient 10) feed energy into the motion: over 10^4 steps "
-        "the kinetic plus strain energy grows 16-fold, to 350 times the strain energy of the "
-        "perturbation, while the displacement stays below the perturbation; the ledger books "
-        "it as negative hourglass work, so its total falls and guards.energy_growth, which "
-        "watches a rise, does not trip until step 24890, when particles move at 47 km/s"))),
-    0.0])
+@pytest.mark.parametrize("hourglass", hourglass_on_and_off(
+    "3D hourglass springs (coefficient 10) feed energy into the motion: over 10^4 steps "
+    "the kinetic plus strain energy grows 16-fold, to 350 times the strain energy of the "
+    "perturbation, while the displacement stays below the perturbation (the ledger books it "
+    "as negative hourglass work)"))
 def test_a_perturbed_particle_stays_bounded_for_10_4_steps(hourglass):
     """10^4 steps: largest displacement <= 1 x the perturbation, energy in motion grows
     <= 1.5-fold, and without hourglass control energy drift <= 2 %."""
