@@ -26,6 +26,11 @@ def principal_index(q, params):
     return q[Q.MAX_PRINCIPAL] / params[0]
 
 
+def _needs(c: MaxStress):
+    # each measure reads one slot; asking for max_principal costs an eigen-solve a particle a step
+    return frozenset({"traction"} if c.measure == "traction" else {"max_principal"})
+
+
 def _compile(c: MaxStress):
     kernel = traction_index if c.measure == "traction" else principal_index
     return kernel, np.array([c.strength])
@@ -34,4 +39,4 @@ def _compile(c: MaxStress):
 @hookimpl
 def register_initiation_criteria(register):
     register(InitiationCriterion(name="max_stress", config=MaxStress, compile=_compile,
-                                 needs=frozenset({"traction", "max_principal"}), monotone=True))
+                                 needs=_needs, monotone=True))

@@ -106,7 +106,9 @@ class Law:
         ``compile(config) -> (kernel, params)``: a numba ``@njit`` function with the
         signature of its hook point, and a float64 array of parameters
     needs
-        bond quantities the kernel reads (keys of ``QUANTITIES``); nothing else is computed
+        bond quantities the kernel reads (keys of ``QUANTITIES``); nothing else is computed.
+        Either a set, or ``needs(config) -> set`` for a law whose options pick what it
+        reads (max-stress reads the traction or the principal stress, not both)
     state_size
         growth laws only: floats of per-bond state the law keeps
     needs_axes
@@ -143,7 +145,7 @@ class Law:
     name: str
     config: type[BaseModel]
     compile: Callable[[BaseModel], tuple[Callable, np.ndarray]]
-    needs: frozenset[str] = frozenset()
+    needs: frozenset[str] | Callable[[BaseModel], frozenset[str]] = frozenset()
     state_size: int = 0
     needs_axes: bool = False
     monotone: bool = False
@@ -151,6 +153,10 @@ class Law:
     modes: tuple[str, ...] = ()
     mode: Callable | None = None
     kind: ClassVar[str] = ""
+
+    def needs_of(self, config: BaseModel) -> frozenset[str]:
+        """The quantities this law reads when configured by ``config``."""
+        return frozenset(self.needs(config) if callable(self.needs) else self.needs)
 
 
 class InitiationCriterion(Law):

@@ -155,9 +155,13 @@ def test_max_stress_principal_measure():
     assert kernel(row(TRACTION=900 * MPa, MAX_PRINCIPAL=540 * MPa), params) == pytest.approx(0.9, rel=1e-12)
 
 
-def test_max_stress_needs_the_slots_its_kernels_read():
-    law = get_registry().laws("initiation")["max_stress"].law
-    assert {"traction", "max_principal"} <= set(law.needs)
+def test_max_stress_needs_only_the_slot_its_measure_reads():
+    """The principal stress costs an eigen-solve per particle and step: a traction
+    criterion must not ask for it."""
+    entry = get_registry().laws("initiation")["max_stress"]
+    law, config = entry.law, entry.law.config
+    assert law.needs_of(config(law="max_stress", strength="1 MPa")) == {"traction"}
+    assert law.needs_of(config(law="max_stress", strength="1 MPa", measure="principal")) == {"max_principal"}
 
 
 def test_von_mises_index():

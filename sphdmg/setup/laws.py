@@ -162,14 +162,16 @@ def compile_damage(deck, scene) -> list[BodyDamage]:
         if weakened:
             weakness, row_weakness = _weakness(scene, first, last, initiation.strength_exponent or 1)
         mode_codes = np.array([0] + [numbers[m] for m in criterion_modes(initiation)], np.int8)
-        screened = initiation.monotone and initiation.needs <= SCREENABLE
+        initiation_needs = initiation.needs_of(damage.initiation)
+        growth_needs = growth.needs_of(damage.growth)
+        screened = initiation.monotone and initiation_needs <= SCREENABLE
         out.append(BodyDamage(first, last, criterion, np.asarray(p_init, float), grow,
                               np.asarray(p_grow, float), rule, np.asarray(p_rule, float),
-                              needs_mask(initiation.needs), needs_mask(growth.needs), growth.state_size,
+                              needs_mask(initiation_needs), needs_mask(growth_needs), growth.state_size,
                               drivers(criterion, grow, rule, initiation.mode, weakened, scale_stress),
                               # the screen's bound divides by the row's weakest factor only for an index
                               # with an exponent; a row of stress divided by f has no such bound
                               screened=screened and not (weakened and scale_stress),
-                              pairs_once=not ((initiation.needs | growth.needs) & ONE_SIDED),
+                              pairs_once=not ((initiation_needs | growth_needs) & ONE_SIDED),
                               weakness=weakness, row_weakness=row_weakness, mode_codes=mode_codes))
     return out
