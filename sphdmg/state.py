@@ -27,7 +27,7 @@ import numpy as np
 # checkpoint names, the clock and the run's attributes. Raise it when a persistent
 # field is added, renamed or changes meaning; a reader refuses a checkpoint of a
 # later version (docs/architecture.md §6.5).
-FORMAT_VERSION = 3  # 3: the failure modes of bonds and particles
+FORMAT_VERSION = 4  # 3: the failure modes of bonds and particles; 4: failed bonds' contact rest lengths
 
 PARTICLES, WITH_GHOSTS, BONDS = "particles", "particles and ghosts", "bonds"
 

@@ -359,6 +359,11 @@ class Contact(Model):
     bodies: list[str] = Field(min_length=2, description="every pair of these bodies may touch")
     distance_factor: Real = Field(1.0, gt=0, description="contact distance = factor x mean spacing of the pair")
     stiffness_factor: Real = Field(1.0, gt=0, description="penalty stiffness relative to one spacing of the softer body")
+    surface: Literal["particles", "layers"] = Field(
+        "particles", description="particles: the penalty presses the outermost particles; layers: it presses each "
+                                 "outermost particle's surface point and loads the surface layers as the internal "
+                                 "force of a uniform stress does, so that a stress crosses the interface as it "
+                                 "crosses the interior (docs/architecture.md, contact)")
 
 
 GaugeQuantity = Literal[(  # the stress components in sphdmg.voigt's order

@@ -19,6 +19,7 @@ from ..materials import kernels as material_kernels
 from ..materials import models as material_models
 from . import geometry as geo
 from .neighbours import reference_bonds, pair_slabs, reverse_bonds
+from .surface import SurfaceOperator, surface_operator
 from .laws import failure_mode_names, strength_factors
 
 SPRING_SAFETY = 0.5  # fraction of 2 / omega of a penalty spring taken as its time-step bound
@@ -81,6 +82,8 @@ class Scene:
     contact_distance: np.ndarray  # (n_bodies, n_bodies)
     contact_stiffness: np.ndarray  # (n_bodies, n_bodies)
     contact_dt: float  # time-step bound from the stiffest contact spring (with SPRING_SAFETY), contact_springs at once
+    contact_layered: np.ndarray  # (n_bodies, n_bodies) bool: the pair touches by surface points (setup.surface)
+    surface: SurfaceOperator  # the surface points of the layered bodies' particles
     gauges: list[Gauge] = field(default_factory=list)
     # the damage blocks' strength factor of each particle (setup.laws.strength_factors; a ghost its image's),
     # empty when no body has weak spots or scatter; and the names of the failure modes the run records, 1-based
@@ -209,7 +212,13 @@ def build_scene(deck: m.Deck) -> Scene:
     hg_modulus = np.array([d[3] for d in mat_data])[material]
 
     ci, cm, cv = _constraints(deck, X[:n], body_id[:n], names)
-    contact = _contact(deck, names, body_id, volume, mass, mat_data, material_names)
+    layered_bodies = np.zeros(len(names), bool)
+    for c in deck.contact:
+        if c.surface == "layers":
+            layered_bodies[[names.index(x) for x in c.bodies]] = True
+    surface = surface_operator(X, volume, h, offsets, neighbours, gradient_weight, dim, n, ghost_source, ghost_R,
+                               layered_bodies[body_id[:n]])
+    contact = _contact(deck, names, body_id, volume, mass, mat_data, material_names, surface.gain)
     gauges = _gauges(deck, X[:n], body_id[:n], names)
     return Scene(dim=dim, n=n, body_names=names, X=np.ascontiguousarray(X), volume=volume, h=h, body=body_id,
                  mass=mass, velocity=velocity, material=material, stiffness=stiffness, model=model, params=params,
@@ -218,7 +227,7 @@ def build_scene(deck: m.Deck) -> Scene:
                  upper=upper, slab_width=slab_width,
                  gradient_weight=gradient_weight, hourglass_weight=hourglass_weight,
                  ghost_source=ghost_source, ghost_R=ghost_R, ghost_t=ghost_t,
-                 constraint_index=ci, constraint_mask=cm, constraint_value=cv, gauges=gauges, **contact,
+                 constraint_index=ci, constraint_mask=cm, constraint_value=cv, gauges=gauges, **contact, surface=surface,
                  strength=strength_factors(deck, X[:n], body_id[:n], names, ghost_source),
                  failure_modes=failure_mode_names(deck))
 
@@ -355,10 +364,11 @@ def contact_springs(dim: int) -> int:
     return 2 ** (dim - 1)
 
 
-def _contact(deck: m.Deck, names, body_id, volume, mass, mat_data, material_names):
+def _contact(deck: m.Deck, names, body_id, volume, mass, mat_data, material_names, surface_gain):
     dim = deck.dimension
     nb = len(names)
     allowed = np.zeros((nb, nb), bool)
+    layered = np.zeros((nb, nb), bool)
     distance = np.zeros((nb, nb))
     stiffness = np.zeros((nb, nb))
     spacing = np.array([volume[np.argmax(body_id == b)] ** (1.0 / dim) for b in range(nb)])
@@ -368,12 +378,12 @@ def _contact(deck: m.Deck, names, body_id, volume, mass, mat_data, material_name
         C = mat_data[material_names.index(deck.bodies[name].material)][0]
         modulus[b] = np.max(np.diag(C)[:3])
     dt = np.inf
-    pairs = [([names.index(x) for x in c.bodies], c.distance_factor, c.stiffness_factor, False, f"contact.{k}")
-             for k, c in enumerate(deck.contact)]
-    # a body that can break touches its own fragments
-    pairs += [([b], 1.0, 1.0, True, f"bodies.{name}.damage") for b, name in enumerate(names)
+    pairs = [([names.index(x) for x in c.bodies], c.distance_factor, c.stiffness_factor, False, f"contact.{k}",
+              c.surface == "layers") for k, c in enumerate(deck.contact)]
+    # a body that can break touches its own fragments, particle on particle
+    pairs += [([b], 1.0, 1.0, True, f"bodies.{name}.damage", False) for b, name in enumerate(names)
               if getattr(deck.bodies[name], "damage", None)]
-    for ids, distance_factor, stiffness_factor, itself, where in pairs:
+    for ids, distance_factor, stiffness_factor, itself, where, on_surface in pairs:
         for a in ids:
             for b in ids:
                 if a == b and not itself:
@@ -384,12 +394,15 @@ def _contact(deck: m.Deck, names, body_id, volume, mass, mat_data, material_name
                 with np.errstate(all="ignore"):  # a stiffness beyond float range is refused below
                     k = stiffness_factor * min(modulus[a], modulus[b]) * face / rc
                 allowed[a, b] = True
+                layered[a, b] = on_surface
                 distance[a, b] = rc
                 stiffness[a, b] = k
                 m_min = min(mass[body_id[: len(mass)] == a].min(), mass[body_id[: len(mass)] == b].min())
                 springs = contact_springs(dim)
                 with np.errstate(all="ignore"):
-                    omega = np.sqrt(springs * k * 2.0 / m_min)
+                    # a surface point moves as sum_j w_j x_j: its spring acts on the particles as one
+                    # sum_j w_j^2 times stiffer
+                    omega = np.sqrt(springs * k * (surface_gain if on_surface else 1.0) * 2.0 / m_min)
                     pair_dt = SPRING_SAFETY * 2.0 / omega
                 if not pair_dt > 0:  # a spring so stiff its time step is 0: the run could never advance
                     field = f"{where}.stiffness_factor" if where.startswith("contact") else where
@@ -398,7 +411,7 @@ def _contact(deck: m.Deck, names, body_id, volume, mass, mat_data, material_name
                 dt = min(dt, pair_dt)
     candidates = np.nonzero(np.any(allowed, axis=1)[body_id])[0].astype(np.int64)
     return dict(contact_candidates=candidates, contact_allowed=allowed, contact_distance=distance,
-                contact_stiffness=stiffness, contact_dt=float(dt))
+                contact_stiffness=stiffness, contact_dt=float(dt), contact_layered=layered)
 
 
 def _load_cell(deck: m.Deck, name: str, g: m.LoadCell, X, body_id, names) -> Gauge:

@@ -56,6 +56,10 @@ FIELDS = (
           doc="failure mode that started the bond's damage"),
     Field("failure_mode", PARTICLES, dtype=np.int8, persistent=True, feature=DAMAGE, since_version=3,
           doc="failure mode of the particle's first damaging bond"),
+    # where the ends of a failed bond start to touch (core.contact): set when the bond fails, at
+    # positions a restore no longer has. A checkpoint from before lets them touch at the contact distance
+    Field("contact_rest", BONDS, dtype=np.float32, persistent=True, feature=DAMAGE, since_version=4,
+          initial=np.inf, doc="distance of a failed bond's ends when it failed"),
     # ------------------------------------------------------------ derived
     Field("Linv", WITH_GHOSTS, (3, 3), doc="inverse of the reference correction L"),
     Field("supported", WITH_GHOSTS, dtype=np.bool_, doc="L is well conditioned: F is defined"),

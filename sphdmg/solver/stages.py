@@ -115,6 +115,15 @@ class Contact:
         self.anchor = np.zeros((len(scene.contact_candidates), 3))  # where the candidates were then
         self._scan_pairs, self._largest_move = backend.scan_pairs, backend.largest_move
         self._contact_forces = backend.contact_forces
+        # bodies touching by their surface points (setup.surface): where those points are, and
+        # the force on each, which the layers then take
+        self.surface = scene.surface
+        if self.surface.active:
+            self._surface_positions, self._spread = backend.surface_positions, backend.spread_surface_forces
+            self.surface_x = np.zeros((scene.n_total, 3))
+            self.surface_force = np.zeros((scene.n, 3))
+        else:
+            self.surface_x, self.surface_force = None, np.zeros((0, 3))
 
     def invalidate(self):
         self.pairs = None
@@ -124,10 +133,18 @@ class Contact:
         candidates = s.contact_candidates
         if self.pairs is None or self._largest_move(st.x, self.anchor, candidates) > 0.5 * self.skin:
             self.pairs = contact_pairs(self._scan_pairs, st.x, s.body, candidates, s.n, s.dim, s.contact_allowed,
-                                       s.contact_distance, self.skin, s.offsets, s.neighbours, st.damage)
+                                       s.contact_distance, self.skin, s.offsets, s.neighbours, st.damage,
+                                       st.contact_rest)
             self.anchor[:] = st.x[candidates]
-        self._contact_forces(st.x, s.body, candidates, s.n, s.contact_distance, s.contact_stiffness, *self.pairs,
-                             st.force, st.contact_energy, st.touching)
+        u = self.surface
+        if u.active:
+            self._surface_positions(st.x, u.particle, u.offsets, u.members, u.weights, u.shift, u.ghosts,
+                                    s.ghost_source, s.ghost_R, s.ghost_t, s.n, self.surface_x)
+        self._contact_forces(st.x, self.surface_x if u.active else st.x, s.contact_layered, s.body, candidates, s.n, s.contact_stiffness,
+                             *self.pairs, st.force, self.surface_force, st.contact_energy, st.touching)
+        if u.active:
+            self._spread(u.particle, u.offsets, u.members, u.weights, s.ghost_source, s.ghost_R, s.n,
+                         self.surface_force, st.force)
 
 
 class BondForces:
@@ -168,6 +185,7 @@ class DamageStage:
         self._symmetrise, self._rows_with, self._detach = b.symmetrise, b.rows_with, b.detach
         self._copy_upward = b.copy_upward
         self._first_modes = b.build(first_modes)
+        self._record_rest_lengths = b.record_rest_lengths
 
     def compile_first_crack(self):
         """Compile what the first crack runs now, on empty ranges, so that neither the
@@ -234,6 +252,7 @@ class DamageStage:
         self.contact.invalidate()  # the particles of a failed bond may touch now
         while True:
             self._rows_with(s.n, s.offsets, st.failed, changed)
+            self._record_rest_lengths(s.n, s.offsets, s.neighbours, st.x, st.failed, st.contact_rest)
             st.failed[:] = False
             supported_before = st.supported.copy()
             self.correction.run(changed)
