@@ -101,7 +101,26 @@ def _many_runs_options(parser):
     parser.add_argument("--gauge", help="the gauge compared and plotted (default: the deck's first)")
     parser.add_argument("--quantity", help="its recorded quantity (default: the first it records)")
     parser.add_argument("--quiet", action="store_true", help="no progress bars")
+    where = parser.add_mutually_exclusive_group()
+    where.add_argument("--scheduler", metavar="ADDRESS",
+                       help="run the variants on the Dask cluster of this scheduler, e.g. tcp://host:8786 "
+                            "(default: a local cluster sized to this machine)")
+    where.add_argument("--workers", type=_count, metavar="N",
+                       help="workers of the local cluster (default: one per variant, at most one per core); "
+                            "0 runs the variants one after another in this process")
+    parser.add_argument("--threads", type=_positive_int, metavar="N",
+                        help="numba threads per variant (default: the cores shared out among the workers)")
     _max_particles_option(parser)
+
+
+def _count(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected 0 or a positive integer, got {text!r}")
+    return value
 
 
 def _positive_int(text: str) -> int:
@@ -206,16 +225,31 @@ def _cmd_compare(args) -> int:
     from .tools.compare import compare, variants_of
 
     rows = compare(args.deck, variants_of(args.vary), args.output_dir, overrides=args.set, gauge=args.gauge,
-                   quantity=args.quantity, progress=not args.quiet)
-    return EXIT_OK if all(r["status"] == "completed" for r in rows) else EXIT_FAILED
+                   quantity=args.quantity, progress=not args.quiet, **_study_engine(args))
+    return _study_code(rows)
 
 
 def _cmd_sweep(args) -> int:
     from .tools.sweep import parse_refinements, sweep
 
     rows = sweep(args.deck, parse_refinements(args.refine), args.output_dir, overrides=args.set, gauge=args.gauge,
-                 quantity=args.quantity, progress=not args.quiet)
-    return EXIT_OK if all(r["status"] == "completed" for r in rows) else EXIT_FAILED
+                 quantity=args.quantity, progress=not args.quiet, **_study_engine(args))
+    return _study_code(rows)
+
+
+def _study_engine(args) -> dict:
+    return {"scheduler": args.scheduler, "workers": args.workers, "threads": args.threads}
+
+
+def _study_code(rows: list[dict]) -> int:
+    """Exit 1 unless every variant completed, saying how many did not."""
+    failed = sum(r["status"] == "failed" for r in rows)
+    others = sum(r["status"] not in ("completed", "failed") for r in rows)
+    if failed:
+        print(f"{failed} of {len(rows)} variants failed", file=sys.stderr)
+    if others:
+        print(f"{others} of {len(rows)} variants did not finish (interrupted)", file=sys.stderr)
+    return EXIT_OK if not failed and not others else EXIT_FAILED
 
 
 def _cmd_schema(args) -> int:

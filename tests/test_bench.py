@@ -36,7 +36,7 @@ def test_bench_bad_options_exit_2(tmp_path):
     out = _bench(tmp_path, "--only", "speed")
     assert out.returncode == 2
     assert out.stderr.strip() == ("error: --only: unknown case(s) speed; expected some of throughput, damage_cost, "
-                                  "startup, lammps, accuracy")
+                                  "startup, lammps, accuracy, studies")
     out = _bench(tmp_path, "--problems", "taylor")
     assert out.returncode == 2
     assert out.stderr.strip() == ("error: --problems: unknown problem(s) taylor; expected some of elastic_impact, "

@@ -5,12 +5,16 @@ combination of the axes: `--vary bodies.target.damage.visibility.mode=1,2,3` run
 the deck three times. Every variant is validated before the first runs, so a bad
 value exits 2 naming its field without a run wasted.
 
-Each variant is written to `DIR/<deck>_<k>.h5` as it completes, so an interrupted
-comparison keeps what it ran; Ctrl-C ends the variant running and the comparison,
-and the table covers what ran. The table gives each variant's broken bonds, first
-bond failure, steps, wall time, and the L1 distance of its gauge history from the
-first variant's. The table also goes to `DIR/<deck>_compare.json`, and the overlaid
-gauges to `DIR/<deck>_compare.png`.
+The variants run as tasks of a Dask cluster, a local one by default, or one after
+another in this process (`sphdmg.tools.studies`). Each is written to
+`DIR/<deck>_<k>.h5` as it completes, with a record of the resolved deck it ran, so
+an interrupted comparison keeps what it ran and the same command goes on with the
+rest; Ctrl-C ends the variants running and the comparison, and the table covers
+what ran. The table gives each variant's broken bonds, first bond failure, steps,
+wall time, the L1 distance of its gauge history from the first variant's, and the
+worker that ran it (a failed variant's message below it). The table also goes to
+`DIR/<deck>_compare.json` and `DIR/<deck>_compare.csv`, and the overlaid gauges to
+`DIR/<deck>_compare.png`.
 """
 
 from __future__ import annotations
@@ -60,25 +64,31 @@ def gauge_distance(reference: tuple[np.ndarray, np.ndarray], other: tuple[np.nda
 
 def compare(deck_path, variants: dict[str, list[str]], output_dir, overrides: list[str] = (),
             gauge: str | None = None, quantity: str | None = None, reference=None, progress: bool = True,
-            say=print, against: str = "first", name: str = "compare", annotate=None) -> list[dict]:
+            say=print, against: str = "first", name: str = "compare", annotate=None, scheduler: str | None = None,
+            workers: int | None = None, threads: int | None = None) -> list[dict]:
     """Run `deck_path` once per variant ({label: overrides}, after the common
     `overrides`); return the table's rows. `gauge` and `quantity` pick the history
     that is compared and plotted (default: the deck's first gauge and the first
     quantity it records), and its distance is taken from the `against` = "first" or
     "last" variant's; `reference` adds dashed curves to the plot, as in
     `io.plot.plot_gauges`. `annotate(rows)` may add columns before the table is
-    saved and printed. The table and the plot are named `<deck>_<name>`."""
+    saved and printed. The table and the plot are named `<deck>_<name>`. Where the
+    variants run (`scheduler`, `workers`, `threads`): `studies.engine`; a script
+    that calls this for the default local cluster must start from an
+    `if __name__ == "__main__":` block, since the cluster's worker processes are
+    spawned and import the script's main module (`workers=0` needs none)."""
     from ..io.plot import plot_gauges
-    from ..solver import RunError, run
+    from .studies import Variant, deck_digest, run_study
 
     deck_path = Path(deck_path)
     out = Path(output_dir)
     base = read_deck_data(deck_path)
-    decks = {}
+    decks, data = {}, {}
     for label, changes in variants.items():  # all validated before anything runs
         try:
             # apply_overrides edits the dict it is given
-            decks[label] = parse_deck(apply_overrides(copy.deepcopy(base), list(overrides) + changes), str(deck_path))
+            data[label] = apply_overrides(copy.deepcopy(base), list(overrides) + changes)
+            decks[label] = parse_deck(copy.deepcopy(data[label]), str(deck_path))
         except DeckError as exc:
             raise DeckError(exc.issues, f"{exc.source or deck_path} (variant {label})") from None
     first = next(iter(decks.values()))
@@ -103,26 +113,16 @@ def compare(deck_path, variants: dict[str, list[str]], output_dir, overrides: li
             check_output_path(path, deck_path, what="--output-dir")
         except OutputPathError as exc:
             raise DeckError([("--output-dir", str(exc))]) from None
-    rows, files, histories = [], [], {}
-    for k, (label, deck) in enumerate(decks.items()):
-        say(f"[{k + 1}/{len(decks)}] {label}")
-        path = paths[k]
-        try:
-            result = run(deck, output=path, progress=progress)
-            summary, status = result.summary, result.summary["status"]
-        except RunError as exc:
-            say(f"  run failed: {exc}")
-            rows.append({"variant": label, "status": "failed", "file": str(path)})
-            continue
-        row = {"variant": label, "status": status, "file": str(path), "particles": summary["particles"],
-               "steps": summary["steps"], "wall_time": summary["wall_time"],
-               "broken_bonds": summary.get("broken_bonds"), "first_bond_failure": summary.get("first_bond_failure")}
-        if gauge and quantity in result.gauges.get(gauge, {}):
-            histories[label] = (result.gauges[gauge]["time"], result.gauges[gauge][quantity])
-            files.append((label, path))
-        rows.append(row)
-        if status == "interrupted":  # Ctrl-C stops the comparison, not only this variant
-            break
+    study = [Variant(k, label, data[label], str(deck_path), deck_digest(deck), paths[k])
+             for k, (label, deck) in enumerate(decks.items())]
+    rows = run_study(study, scheduler=scheduler, workers=workers, threads=threads, progress=progress, say=say)
+    histories, files = {}, []
+    for row in rows:
+        if gauge and row["status"] in ("completed", "interrupted"):
+            history = gauge_history(Path(row["file"]), gauge, quantity)
+            if history is not None:
+                histories[row["variant"]] = history
+                files.append((row["variant"], Path(row["file"])))
     if histories:
         baseline = histories[list(histories)[0 if against == "first" else -1]]
         for row in rows:
@@ -133,12 +133,45 @@ def compare(deck_path, variants: dict[str, list[str]], output_dir, overrides: li
     (out / f"{deck_path.stem}_{name}.json").write_text(json.dumps(
         {"deck": str(deck_path), "gauge": gauge, "quantity": quantity, "against": against, "variants": rows},
         indent=1))
+    write_csv(out / f"{deck_path.stem}_{name}.csv", rows)
     say(format_table(rows, gauge, quantity, against))
+    for row in rows:
+        if row.get("message"):
+            say(f"  {row['variant']}: {row['status']}: {row['message']}")
     if files:
         png = plot_gauges([p for _, p in files], out / f"{deck_path.stem}_{name}.png", quantity=quantity,
                           labels=[label for label, _ in files], gauge=gauge, reference=reference)
         say(f"gauge plot: {png}")
     return rows
+
+
+def gauge_history(path: Path, gauge: str, quantity: str) -> tuple[np.ndarray, np.ndarray] | None:
+    """(time, quantity) of one gauge as the result file holds it, or None."""
+    import h5py
+
+    try:
+        with h5py.File(path, "r") as f:
+            group = f.get(f"gauges/{gauge}")
+            if group is None or quantity not in group:
+                return None
+            return group["time"][()], group[quantity][()]
+    except OSError:
+        return None
+
+
+CSV_COLUMNS = ("variant", "status", "worker", "particles", "broken_bonds", "first_bond_failure", "steps", "wall_time",
+               "gauge_distance")
+
+
+def write_csv(path: Path, rows: list[dict]) -> None:
+    """The table as CSV: SI units (seconds), empty where a variant has no value."""
+    import csv
+
+    extra = [k for k in ("order",) if any(k in r for r in rows)]
+    with open(path, "w", newline="") as f:
+        writer = csv.DictWriter(f, [*CSV_COLUMNS, *extra, "message", "file"], extrasaction="ignore")
+        writer.writeheader()
+        writer.writerows(rows)
 
 
 def format_table(rows: list[dict], gauge: str | None, quantity: str | None, against: str = "first") -> str:
@@ -147,9 +180,9 @@ def format_table(rows: list[dict], gauge: str | None, quantity: str | None, agai
         return "-" if value is None or (key == "first_bond_failure" and value < 0) else fmt(value)
 
     extra = [k for k in ("order",) if any(k in r for r in rows)]
-    head = ["variant", "status", "particles", "broken bonds", "first failure (us)", "steps", "wall (s)",
+    head = ["variant", "status", "worker", "particles", "broken bonds", "first failure (us)", "steps", "wall (s)",
             f"{gauge} {quantity} vs {against} (L1 %)" if gauge else "gauge", *extra]
-    body = [[r["variant"], r["status"], cell(r, "particles", str), cell(r, "broken_bonds", str),
+    body = [[r["variant"], r["status"], r.get("worker") or "-", cell(r, "particles", str), cell(r, "broken_bonds", str),
              cell(r, "first_bond_failure", lambda v: f"{v * 1e6:.4f}"),
              cell(r, "steps", str), cell(r, "wall_time", lambda v: f"{v:.2f}"),
              cell(r, "gauge_distance", lambda v: f"{100 * v:.2f}"), *(cell(r, k, lambda v: f"{v:.2f}") for k in extra)]

@@ -46,10 +46,13 @@ def observed_orders(rows: list[dict], factors: list[float]) -> None:
 
 
 def sweep(deck_path, factors: list[float], output_dir, overrides: list[str] = (), gauge: str | None = None,
-          quantity: str | None = None, progress: bool = True, say=print) -> list[dict]:
+          quantity: str | None = None, progress: bool = True, say=print, scheduler: str | None = None,
+          workers: int | None = None, threads: int | None = None) -> list[dict]:
     """Run the deck at each refinement; return the table's rows (`sphdmg compare`'s,
-    with distances from the finest run and the observed orders)."""
+    with distances from the finest run and the observed orders). The runs are a
+    study like compare's, on the same engine (`scheduler`, `workers`, `threads`)."""
     variants = refinement_variants(deck_path, factors, overrides)
     return compare(deck_path, variants, output_dir, overrides=overrides, gauge=gauge, quantity=quantity,
                    progress=progress, say=say, against="last", name="sweep",
-                   annotate=lambda rows: observed_orders(rows, factors))
+                   annotate=lambda rows: observed_orders(rows, factors), scheduler=scheduler, workers=workers,
+                   threads=threads)
