@@ -293,37 +293,24 @@ def test_a_squeezed_ply_fails_at_its_compressive_strength_on_the_plane_normal_to
     assert np.ptp(layers) <= 1
 
 
-DEBRIS_SPREADS_THE_FINE_CRACK = pytest.mark.xfail(reason=(
-    "open: since particles that lose their support leave their bonds (which keeps the 3D flyer-plate "
-    "column from blowing up), the fine ply's crack stalls: along b, 40 particles between the first two "
-    "cracked layers become debris at 2.06 us, the cut then keeps 37-47 % of its bonds until 2.26 us and 10 % "
-    "only at 2.52 us (apex 2.50 us), and meanwhile the law's other modes fire next to it: owners spread "
-    "over layers 43-52 (b) and 44-48, 52 (c) of 96; the crack normal stays within 0.13 deg (docs/decisions.md)"))
-
-
 @pytest.mark.slow
-@pytest.mark.parametrize("axis", [0, pytest.param(1, marks=DEBRIS_SPREADS_THE_FINE_CRACK),
-                                  pytest.param(2, marks=DEBRIS_SPREADS_THE_FINE_CRACK)])
+@pytest.mark.parametrize("axis", [0, 1, 2])
 def test_crack_orientation_finer(axis):
     """The same at half the spacing (8 x the particles, 1 - 3 min each on 2 cores).
-    The crack is taken as formed when a gap keeps 10 % of its bonds: at this
-    resolution the last 4 - 5 % stay intact while further layers start to fail
-    (measured: along b 4.0 % left from 2.064 us, along c 5.2 %, owners then in
-    layers 45 - 48 of 96, and 43 from 2.089 us)."""
+    The crack is taken as formed when a gap keeps 10 % of its bonds. Along b and c it
+    failed while a failed bond's ends touched at one spacing: the compressed pairs'
+    springs shed debris and fired the law's other modes beside the crack
+    (docs/decisions.md, Damage: *A failed bond's contact starts unloaded*)."""
     check_crack(axis, scale=2, ligament=0.10)
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("axis", [1, 2])
 def test_fine_transverse_cracks_lie_as_the_mode_says_though_more_layers_fail(axis):
-    """What still holds of the issue's Chang-Chang items at half the spacing, where
-    the full check above fails on other layers failing too: the cut is through in
-    the middle of the bar, about the apex time, and the broken bonds' plane is normal to b
-    (matrix) or c (delamination). Measured: 0.13 deg along b and 0.00 deg along c, the
-    cut above layer 48 of 96 in both, at 1.009 and 0.902 of the apex time; owner layers
-    43-52 along b and 44-48, 52 along c. Along c every owner row also has e . c > 0;
-    along b 314 of 14 508 do not: the delamination mode fires beside the crack (all
-    314 have e . c > 0), so it is not asserted there (docs/decisions.md)."""
+    """At half the spacing, by a looser measure than the check above (written when that
+    one failed, and kept for its last assertion): the cut is through in the middle of the
+    bar, about the apex time, the broken bonds' plane is normal to b (matrix) or c
+    (delamination), and along c every damaging bond lies on the mode's side, e . c > 0."""
     scale = 2
     spacing = SPACING / scale
     sim, cut, t_apex, v0 = pull_until_cut(axis, spacing, scale, 0.10)
