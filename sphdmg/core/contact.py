@@ -8,9 +8,13 @@ touch the same way once they share no intact bond: fragments, and particles
 left without support, still collide. Two particles whose bond has failed touch at
 the distance they had when it failed, if that is closer than r_c, so their contact
 starts unloaded: a bond that fails compressed would otherwise hand its ends a
-spring already pressed, energy that nothing supplied (docs/decisions.md, Damage). The pairs that may touch are searched in a
-uniform grid and kept in a list (Verlet's, with a skin) until a particle has moved
-far enough to meet one not on it, or a bond has failed.
+spring already pressed, energy that nothing supplied (docs/decisions.md, Damage).
+Bodies of a contact entry with `surface: "layers"` press surface points instead of
+particles, and hand the force on to the surface layers (setup/surface.py).
+
+The pairs that may touch are searched in a uniform grid and kept in a list
+(Verlet's, with a skin) until a particle has moved far enough to meet one not on
+it, or a bond has failed.
 """
 
 import numpy as np

@@ -103,9 +103,10 @@ class DeformationAndStress:
 
 class Contact:
     """Penalty forces between particles of bodies that may touch (adds to force; writes
-    contact_energy, touching). The pair list is a Verlet list with a skin of half the
-    contact distance, searched again once a candidate has moved half the skin or the
-    bond set has changed."""
+    contact_energy, touching), or between their surface points where a contact entry
+    asks for them (docs/architecture.md §3.9). The pair list is a Verlet list with a
+    skin of half the contact distance, searched again once a candidate has moved half
+    the skin or the bond set has changed."""
 
     def __init__(self, scene, state, backend):
         self.scene, self.state = scene, state
@@ -140,7 +141,8 @@ class Contact:
         if u.active:
             self._surface_positions(st.x, u.particle, u.offsets, u.members, u.weights, u.shift, u.ghosts,
                                     s.ghost_source, s.ghost_R, s.ghost_t, s.n, self.surface_x)
-        self._contact_forces(st.x, self.surface_x if u.active else st.x, s.contact_layered, s.body, candidates, s.n, s.contact_stiffness,
+        surface_x = self.surface_x if u.active else st.x
+        self._contact_forces(st.x, surface_x, s.contact_layered, s.body, candidates, s.n, s.contact_stiffness,
                              *self.pairs, st.force, self.surface_force, st.contact_energy, st.touching)
         if u.active:
             self._spread(u.particle, u.offsets, u.members, u.weights, s.ghost_source, s.ghost_R, s.n,
