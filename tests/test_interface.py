@@ -78,6 +78,11 @@ def al_pmma_1d():
     return _run(1e-4)
 
 
+@pytest.fixture(scope="module")
+def al_pmma_1d_plain():
+    return _run(1e-4, surface="particles")
+
+
 def test_the_window_reads_the_interior_stress_from_its_first_particle(al_pmma_1d):
     result, quantity = al_pmma_1d
     off = errors(result, quantity, "window")
@@ -90,11 +95,11 @@ def test_the_impact_face_reads_it_from_the_second_particle(al_pmma_1d):
     assert max(map(abs, off[1:])) < TOLERANCE, [f"{100 * e:+.2f} %" for e in off]
 
 
-def test_surface_points_conserve_energy_as_the_plain_penalty_does(al_pmma_1d):
+def test_surface_points_conserve_energy_as_the_plain_penalty_does(al_pmma_1d, al_pmma_1d_plain):
     """The surface contact is the gradient of the spring's potential: its drift over the
     impact is the plain penalty's, not the +1 % a force spread without a potential gave."""
     result, _ = al_pmma_1d
-    plain, _ = _run(1e-4, surface="particles")
+    plain, _ = al_pmma_1d_plain
 
     def drift(r):
         e = r.energy
@@ -126,9 +131,9 @@ def test_the_same_holds_at_50_um(dim):
     assert max(map(abs, impact[1:])) < TOLERANCE, [f"{100 * e:+.2f} %" for e in impact]
 
 
-def test_the_plain_penalty_still_reads_low_where_the_layers_do_not(al_pmma_1d):
+def test_the_plain_penalty_still_reads_low_where_the_layers_do_not(al_pmma_1d_plain):
     """What the option mends, measured: without it the first window particle is some
     20 % low (docs/decisions.md), so this module cannot pass by a plateau that no
     interface disturbs."""
-    plain, quantity = _run(1e-4, surface="particles")
+    plain, quantity = al_pmma_1d_plain
     assert errors(plain, quantity, "window")[0] < -0.1
