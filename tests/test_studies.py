@@ -48,6 +48,25 @@ def test_on_a_cluster_each_machine_shares_its_cores_among_all_its_task_slots():
     assert studies.threads_per_host(Cluster()) == {"10.0.0.1": 4, "10.0.0.2": 8}
 
 
+def test_the_local_cluster_forks_its_workers_on_linux_unless_numbas_threads_run_here(monkeypatch):
+    import types
+
+    import dask
+
+    monkeypatch.setattr(sys, "platform", "linux")
+    monkeypatch.setitem(sys.modules, "numba.np.ufunc.parallel", types.SimpleNamespace(_is_initialized=False))
+    assert studies._worker_start_method() == "fork"
+    # a fork keeps none of the pool's threads
+    monkeypatch.setitem(sys.modules, "numba.np.ufunc.parallel", types.SimpleNamespace(_is_initialized=True))
+    assert studies._worker_start_method() == "spawn"
+    monkeypatch.setitem(sys.modules, "numba.np.ufunc.parallel", types.SimpleNamespace(_is_initialized=False))
+    monkeypatch.setattr(sys, "platform", "darwin")
+    assert studies._worker_start_method() == "spawn"
+    # a method the user configured is theirs
+    with dask.config.set({"distributed.worker.multiprocessing-method": "forkserver"}):
+        assert studies._worker_start_method() == "forkserver"
+
+
 def test_the_digest_is_of_the_resolved_deck_less_its_output_file():
     data = example("flyer_plate_1d.json")
     digest = studies.deck_digest(parse_deck(data))

@@ -2,14 +2,19 @@
 `dask worker` processes on 127.0.0.1 (ports the system picks), torn down after each
 test. The variants' gauge histories are the in-process runs' to the bit, a worker
 killed in a task loses no variant, and a killed client's re-run runs only what was
-not finished."""
+not finished. The default local cluster, whose workers are forked from the client on
+Linux, the same: its histories are the in-process runs', and a worker killed in a
+task is replaced and loses no variant."""
 
 import contextlib
+import copy
 import json
 import os
+import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import h5py
 import numpy as np
@@ -184,3 +189,58 @@ def test_a_killed_clients_rerun_runs_only_what_was_not_finished(tmp_path, warm_c
     assert rerun.stdout.count("(same resolved deck), not run again") == len(finished)
     rows = json.loads((out / "flyer_plate_1d_compare.json").read_text())["variants"]
     assert [r["status"] for r in rows] == ["completed"] * 4
+
+
+def _study(folder: Path, velocities) -> list:
+    """The variants `compare DECK --vary bodies.flyer.velocity=[v],...` makes of the short
+    flyer plate, writing under `folder`."""
+    from sphdmg.deck.load import apply_overrides, parse_deck, read_deck_data
+
+    folder.mkdir(parents=True, exist_ok=True)
+    base = read_deck_data(DECK)
+    variants = []
+    for k, velocity in enumerate(velocities):
+        data = apply_overrides(copy.deepcopy(base), [*SHORT[1::2], f"bodies.flyer.velocity=[{velocity}]"])
+        deck = parse_deck(copy.deepcopy(data), DECK)
+        variants.append(studies.Variant(k, f"v={velocity}", data, DECK, studies.deck_digest(deck),
+                                        folder / f"flyer_plate_1d_{k}.h5"))
+    return variants
+
+
+def test_a_local_cluster_worker_killed_in_a_task_is_replaced_and_loses_no_variant(tmp_path, warm_cache):
+    def numba_threads():
+        import numba
+
+        return numba.config.NUMBA_NUM_THREADS
+
+    variants = _study(tmp_path / "cluster", [250, 300, 350, 400])
+    started, finished, killed = [], {}, None
+    with studies.engine(len(variants), workers=2, threads=1) as runner:
+        client = runner.client
+        pids = client.run(os.getpid)
+        # a worker forked from here reads its own NUMBA_NUM_THREADS, not this process's
+        assert set(client.run(numba_threads).values()) == {1}
+        for event, variant, detail in runner.outcomes(variants, "kill"):
+            if event == "started":
+                started.append((variant.index, detail))
+                if killed is None:  # the first variant started: its worker dies in it
+                    killed = detail
+                    os.kill(pids[killed], signal.SIGKILL)
+            elif event == "finished":
+                finished[variant.index] = detail
+        client.wait_for_workers(2, timeout=60)
+        replaced = client.run(os.getpid)
+        assert set(client.run(numba_threads).values()) == {1}
+    assert sorted(finished) == [0, 1, 2, 3]
+    assert all(o.get("summary", {}).get("status") == "completed" for o in finished.values()), finished
+    victim = next(k for k, worker in started if worker == killed)
+    # its variant ran again on another worker; its nanny started a new worker in its place
+    assert [worker for k, worker in started if k == victim][-1] != killed
+    assert finished[victim]["worker"] != killed
+    assert killed not in replaced and len(replaced) == 2
+    local = _study(tmp_path / "local", [250, 300, 350, 400])
+    assert all(e != "finished" or o.get("summary", {}).get("status") == "completed"
+               for e, _, o in studies.InProcess(1).outcomes(local, "local"))
+    for ours, theirs in zip(variants, local):
+        a, b = _gauges(ours.path), _gauges(theirs.path)
+        assert list(a) == list(b) and all(np.array_equal(a[key], b[key]) for key in a), ours.label

@@ -3,7 +3,8 @@ every variant of a study is one task, run on a Dask cluster or in this process.
 
 - Dask (`dask.distributed`, imported only here and only when a study starts): by
   default a `LocalCluster` of worker processes sized to this machine
-  (`cluster_size`), or the cluster whose scheduler `--scheduler ADDRESS` names. A
+  (`cluster_size`), forked from this one on Linux (`_worker_start_method`), or the
+  cluster whose scheduler `--scheduler ADDRESS` names. A
   task runs its variant in a folder of its worker's own and the files it wrote come
   home through Dask, never through a shared file system: returned with the task's
   result up to INLINE_BYTES in all, else pulled in CHUNK_BYTES pieces by tasks pinned
@@ -298,44 +299,97 @@ def engine(variants: int, scheduler: str | None = None, workers: int | None = No
         yield InProcess(threads)
         return
     try:
-        from distributed import Client, LocalCluster
+        from distributed import Client
     except ImportError:
         if scheduler:
             raise DeckError([("--scheduler", "needs dask.distributed, which is not installed: "
                                              "pip install 'dask[distributed]'")]) from None
         yield InProcess(threads)
         return
-    cluster = None
-    if scheduler:
-        try:
-            client = Client(scheduler, set_as_default=False)
-        except (OSError, TimeoutError, ValueError, TypeError) as exc:
-            raise DeckError([("--scheduler", f"no Dask scheduler answered at '{scheduler}' "
-                                             f"({' '.join(str(exc).split())})")]) from None
+    if not scheduler:
+        with local_cluster(variants, workers, threads) as (client, workers, threads):
+            yield OnDask(client, threads, f"on a local Dask cluster of {workers} workers x {threads} numba thread(s)")
+        return
+    try:
+        client = Client(scheduler, set_as_default=False)
+    except (OSError, TimeoutError, ValueError, TypeError) as exc:
+        raise DeckError([("--scheduler", f"no Dask scheduler answered at '{scheduler}' "
+                                         f"({' '.join(str(exc).split())})")]) from None
+    try:
         if threads is None:
             threads = threads_per_host(client)
         slots = sum(client.nthreads().values())
-        description = f"on the Dask cluster at {scheduler} ({slots} task slots)"
-    else:
-        import dask
-
-        workers, threads = cluster_size(variants, usable_cores(), workers, threads)
-        # on a machine with no core to spare: no sampling profiler in the workers, no work stealing
-        # between workers that each run one long task at a time
-        with dask.config.set({"distributed.worker.profile.enabled": False,
-                              "distributed.scheduler.work-stealing": False}):
-            # the workers' numba pools are capped at their share of the cores, whatever a deck asks
-            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                   dashboard_address=None, silence_logs=logging.ERROR,
-                                   env={"NUMBA_NUM_THREADS": str(threads)})
-        client = Client(cluster, set_as_default=False)
-        description = f"on a local Dask cluster of {workers} workers x {threads} numba thread(s)"
-    try:
-        yield OnDask(client, threads, description)
+        yield OnDask(client, threads, f"on the Dask cluster at {scheduler} ({slots} task slots)")
     finally:
         client.close()
-        if cluster is not None:
+
+
+@contextlib.contextmanager
+def local_cluster(variants: int, workers: int | None = None, threads: int | None = None):
+    """(client, workers, numba threads per variant) of a `LocalCluster` of `cluster_size`
+    on this machine, closed on the way out."""
+    import dask
+    from distributed import Client, LocalCluster
+
+    workers, threads = cluster_size(variants, usable_cores(), workers, threads)
+    # for the cluster's whole life: a worker that dies is started again the same way
+    with dask.config.set(dict(LOCAL_CLUSTER_CONFIG, **{"distributed.worker.multiprocessing-method":
+                                                       _worker_start_method()})):
+        # the workers' numba pools are capped at their share of the cores, whatever a deck asks
+        # (a worker forked from here reads it again: dask_setup)
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
+                               dashboard_address=None, silence_logs=logging.ERROR,
+                               env={"NUMBA_NUM_THREADS": str(threads)}, preload=[__name__])
+        try:
+            client = Client(cluster, set_as_default=False)
+            try:
+                yield client, workers, threads
+            finally:
+                client.close()
+        finally:
             cluster.close()
+
+
+# On a machine with no core to spare, Dask's own upkeep is taken from the variants: no sampling
+# profiler in the workers, no work stealing between workers that each run one long task at a
+# time, and the clocks of every server (the scheduler and the nannies in this process, each
+# worker) ticking each second rather than each 20 ms, their system monitors each 5 s rather
+# than 0.5 s, and the memory monitors each second rather than 0.1 s (docs/benchmarks.md).
+LOCAL_CLUSTER_CONFIG = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.scheduler.work-stealing": False,
+    "distributed.admin.tick.interval": "1s",
+    "distributed.admin.system-monitor.interval": "5s",
+    "distributed.worker.memory.monitor-interval": "1s",
+}
+
+
+def _worker_start_method() -> str:
+    """How the local cluster starts a worker process: forked from this one on Linux, so that
+    it begins with distributed, numpy, numba, h5py and the deck's modules imported (a
+    spawned worker imports them all again); spawned on other systems, where a fork of a
+    process with threads is not safe, and where numba's thread pool runs here already (a
+    fork keeps none of its threads, and a pool that waits on them hangs). A method set
+    in Dask's configuration other than its default, spawn, is kept."""
+    import dask
+
+    configured = dask.config.get("distributed.worker.multiprocessing-method", "spawn")
+    if configured != "spawn":
+        return configured
+    parallel = sys.modules.get("numba.np.ufunc.parallel")
+    if not sys.platform.startswith("linux") or getattr(parallel, "_is_initialized", False):
+        return "spawn"
+    return "fork"
+
+
+def dask_setup(worker) -> None:
+    """Dask's preload hook, run in each worker of the local cluster as it starts. A worker
+    forked from the client has numba's configuration as it was read there; its own
+    NUMBA_NUM_THREADS (the cluster's `env`) is read again, which numba allows until its
+    thread pool starts."""
+    numba = sys.modules.get("numba")
+    if numba is not None:
+        numba.core.config.reload_config()
 
 
 def threads_per_host(client) -> dict[str, int]:
