@@ -140,6 +140,10 @@ class Law:
     mode
         initiation criteria with ``modes`` only: the jitted ``mode(q, params) -> int``
         kernel (module level, ``@jit``), 1-based into ``modes``; None for one mode.
+    per_body
+        ``compile`` takes a second argument, the ``BodyLattice`` of the body the law
+        damages, for parameters that depend on the particle spacing (a characteristic
+        length); the kernel is the same, so this costs nothing per bond.
     """
 
     name: str
@@ -152,11 +156,25 @@ class Law:
     strength_exponent: int | None = 1
     modes: tuple[str, ...] = ()
     mode: Callable | None = None
+    per_body: bool = False
     kind: ClassVar[str] = ""
 
     def needs_of(self, config: BaseModel) -> frozenset[str]:
         """The quantities this law reads when configured by ``config``."""
         return frozenset(self.needs(config) if callable(self.needs) else self.needs)
+
+    def compile_for(self, config: BaseModel, body: "BodyLattice") -> tuple[Callable, np.ndarray]:
+        """The kernel and parameters for one body: ``compile(config, body)`` for a law
+        with ``per_body``, ``compile(config)`` for any other."""
+        return self.compile(config, body) if self.per_body else self.compile(config)
+
+
+@dataclass(frozen=True)
+class BodyLattice:
+    """What a ``per_body`` law's ``compile`` learns of the body it damages."""
+
+    spacing: float  # the body's particle spacing (m)
+    dimension: int  # of the scene: 1, 2 or 3
 
 
 class InitiationCriterion(Law):

@@ -111,3 +111,21 @@ def test_a_gauge_or_quantity_the_deck_does_not_record_exits_2(tmp_path, capsys):
     assert cli.main(["compare", deck, "--vary", "time.cfl=0.3", "--quantity", "pressure", "-o", str(tmp_path)]) == 2
     assert capsys.readouterr().err.strip() == ("invalid deck:\n  --quantity: gauge 'mid' records stress_xx, "
                                                "velocity_x, not 'pressure'")
+
+
+def test_sweep_of_a_damaged_deck_reports_the_cut_and_the_broken_zone(tmp_path, capsys):
+    """The flyer plate at 200 and 100 um: each run's first cut (solver.cuts) and the
+    extent of its broken bonds, in the table, the JSON and the CSV. The converged
+    hydrocode first fails at 4.75 mm."""
+    code = cli.main(["sweep", str(EXAMPLES / "flyer_plate_1d.json"), "--refine", "1,2", "--workers", "0",
+                     "--set", "time.end=5 us", *(f"--set=bodies.{b}.spacing=2e-4" for b in ("flyer", "target", "window")),
+                     "-o", str(tmp_path)])
+    assert code == 0
+    assert "first cut (mm)" in capsys.readouterr().out
+    rows = json.loads((tmp_path / "flyer_plate_1d_sweep.json").read_text())["variants"]
+    for row in rows:
+        assert row["first_cut_at"] == pytest.approx(4.75e-3, abs=0.5e-3)
+        assert row["first_bond_failure"] <= row["first_cut_time"] < 5e-6
+        assert row["broken_zone_min"] <= row["first_cut_at"] <= row["broken_zone_max"]
+    header = (tmp_path / "flyer_plate_1d_sweep.csv").read_text().splitlines()[0].split(",")
+    assert {"first_cut_at", "first_cut_time", "broken_zone_min", "broken_zone_max"} <= set(header)

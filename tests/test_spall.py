@@ -92,11 +92,10 @@ def test_3d_column_spalls_when_and_where_the_1d_model_does(spacing, spacings_apa
     at 50 um, CFL 0.15 or a linear viscosity 0.05 off moves it by 2 spacings
     (docs/decisions.md)."""
     one, three = flyer_plate_pair(spacing)
-    planes = np.arange(round(3.5e-3 / spacing), round(6e-3 / spacing) + 1) * spacing
     found = {}
     for name, deck in (("1D", one), ("3D", three)):
         sim = Simulation(deck_from(deck))
-        cut = first_cut(sim, "target", planes, until=4e-6)
+        cut = first_cut(sim, "target", until=4e-6)
         assert cut is not None, f"the {name} target is not cut through by 4 us"
         found[name] = (sim.first_failure, cut[1].mean())
     assert found["3D"][0] / found["1D"][0] - 1 == pytest.approx(0, abs=0.03)

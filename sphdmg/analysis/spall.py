@@ -4,7 +4,8 @@ A spall plane is a new free surface, so it exists once every bond across some
 plane between two particle layers has failed. This is the measure by which the 3D
 flyer-plate column is compared with the 1D bar (tests/test_spall.py,
 docs/decisions.md); the first failed bond is not, since in 3D the first bonds to
-fail are long ones whose neighbours may never follow.
+fail are long ones whose neighbours may never follow. The run keeps the first cut
+itself (solver.cuts); `crossing_bonds` and `cut_planes` look at given planes.
 """
 
 from __future__ import annotations
@@ -29,17 +30,13 @@ def cut_planes(damage: np.ndarray, crossing: list[np.ndarray]) -> np.ndarray:
     return np.array([k for k, bonds in enumerate(crossing) if len(bonds) and np.all(damage[bonds] >= 1.0)], int)
 
 
-def first_cut(sim, body: str, planes, until: float) -> tuple[float, np.ndarray] | None:
-    """Step `sim` until some plane of `planes` (positions along the scene's last axis:
-    x in 1D, z in 3D) is cut through, or until time `until`. Returns the time and the
-    cut planes' positions, or None."""
-    planes = np.asarray(planes, float)
-    crossing = crossing_bonds(sim.scene, body, sim.scene.dim - 1, planes)
-    while sim.time < until:
+def first_cut(sim, body: str, until: float) -> tuple[float, np.ndarray] | None:
+    """Step `sim` until `body` is cut through (solver.cuts: a plane between particle
+    layers normal to the scene's last axis, x in 1D, z in 3D), or until time `until`.
+    Returns the time and the cut planes' positions, or None."""
+    while body not in sim.first_cuts and sim.time < until:
         sim.step(sim.stable_dt())
-        if sim.first_failure is None:
-            continue
-        cut = cut_planes(sim.state.damage, crossing)
-        if len(cut):
-            return sim.time, planes[cut]
-    return None
+    if body not in sim.first_cuts:
+        return None
+    time, planes = sim.first_cuts[body]
+    return time, np.asarray(planes)

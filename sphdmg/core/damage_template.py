@@ -32,7 +32,7 @@ def inlined(kernel):
 
 criterion = growth = rule = None  # LAWS
 mode = single_mode
-WEAKENED = SCALE_STRESS = False  # SWITCHES
+WEAKENED = SCALE_STRESS = GROW_WHILE_LOADED = False  # SWITCHES
 
 
 @jit(parallel=True)
@@ -64,7 +64,10 @@ def damage_bonds(first, last, p_init, needs_initiation, p_grow, needs_growth, sc
     largest over row i and its neighbours, keeps the screen exact.
     A bond that starts to damage gets in `bond_mode` its mode, `mode_codes` of what
     the law's `mode` kernel returns (the run's numbering of every body's modes), and
-    so does its reverse with `pairs_once`."""
+    so does its reverse with `pairs_once`.
+    With GROW_WHILE_LOADED a damaging bond reads what the criterion reads too, and grows
+    only in a step in which its index is at least 1; the screen then skips any row
+    below its bound, damaging or not."""
     growth_only = needs_growth & ~needs_initiation
     count = 0
     started = 0
@@ -75,7 +78,8 @@ def damage_bonds(first, last, p_init, needs_initiation, p_grow, needs_growth, sc
         # the row the criterion and the mode see: q itself, or its copy with the stress
         # divided by the bond's factor
         seen = np.zeros(Q_SIZE) if SCALE_STRESS else q
-        if screened and not row_damaging[i]:
+        # a row below the bound cannot start a bond, nor grow one that grows only while loaded
+        if screened and (GROW_WHILE_LOADED or not row_damaging[i]):
             q[Q.TRACTION] = q[Q.MAX_PRINCIPAL] = 0.5 * (tension[i] + tension_max)
             if needs_initiation & NEED_VON_MISES:
                 q[Q.VON_MISES] = 0.5 * (von_mises[i] + von_mises_max)
@@ -88,8 +92,12 @@ def damage_bonds(first, last, p_init, needs_initiation, p_grow, needs_growth, sc
             if damage[k] >= 1.0:
                 continue
             j = neighbours[k]
-            needs = needs_growth if damaging[k] else needs_initiation
+            if damaging[k]:
+                needs = (needs_growth | needs_initiation) if GROW_WHILE_LOADED else needs_growth
+            else:
+                needs = needs_initiation
             began = False
+            loaded = True
             # the quantities `needs` asks for, here and not in a helper: a helper that
             # branches on them would cost reference counts in the serial build
             # (core.damage); the loop runs a second time for a bond that initiates
@@ -110,7 +118,7 @@ def damage_bonds(first, last, p_init, needs_initiation, p_grow, needs_growth, sc
                     q[Q.VOLUME_INCREMENT] = 0.5 * (volume_change[i] + volume_change[j])
                 if needs & NEED_AREA:
                     q[Q.AREA] = area[k]
-                if damaging[k]:
+                if damaging[k] and not GROW_WHILE_LOADED:
                     break
                 if WEAKENED:
                     weaker = max(weakness[i], weakness[j])
@@ -124,6 +132,9 @@ def damage_bonds(first, last, p_init, needs_initiation, p_grow, needs_growth, sc
                         index = criterion(q, p_init) * weaker
                 else:
                     index = criterion(q, p_init)
+                if damaging[k]:
+                    loaded = index >= 1.0
+                    break
                 if index < 1.0:
                     break
                 damaging[k] = True
@@ -137,7 +148,7 @@ def damage_bonds(first, last, p_init, needs_initiation, p_grow, needs_growth, sc
                 needs = growth_only
             if began:  # counted here, not in the loop above: numba's threaded build drops a reduction made there
                 started += 1
-            if not damaging[k]:
+            if not damaging[k] or not loaded:
                 continue
             w = growth(q, p_grow, state[k], damage[k])
             r = reverse[k] if pairs_once else -1

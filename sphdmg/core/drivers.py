@@ -33,7 +33,7 @@ TEMPLATE = _HERE / "damage_template.py"
 _COMPILED_FROM = (TEMPLATE, _HERE / "damage.py", _HERE / "kernel.py", _HERE / "powers.py", _HERE / "linalg.py",
                   _HERE.parent / "hookspecs.py", _HERE.parent / "_jit.py")
 _LAWS_LINE = "criterion = growth = rule = None  # LAWS"
-_SWITCHES_LINE = "WEAKENED = SCALE_STRESS = False  # SWITCHES"
+_SWITCHES_LINE = "WEAKENED = SCALE_STRESS = GROW_WHILE_LOADED = False  # SWITCHES"
 _loaded: dict[str, ModuleType] = {}
 _scratch: Path | None = None
 
@@ -64,11 +64,14 @@ def _source_of(kernel) -> bytes:
         return repr(kernel).encode()
 
 
-def drivers(criterion, growth, rule=None, mode=None, weakened: bool = False, scale_stress: bool = False) -> ModuleType:
+def drivers(criterion, growth, rule=None, mode=None, weakened: bool = False, scale_stress: bool = False,
+            grow_while_loaded: bool = False) -> ModuleType:
     """The module whose `damage_bonds` and `visibility_bonds` call these kernels; `mode`
     None: the criterion's one mode (core.damage.single_mode). `weakened`: the body has
     strength factors; `scale_stress`: its criterion reads the stress divided by them
-    (hookspecs.Law.strength_exponent None) instead of having its index divided."""
+    (hookspecs.Law.strength_exponent None) instead of having its index divided;
+    `grow_while_loaded`: a damaging bond grows only in steps in which its criterion
+    holds (the deck's `growth_while: loaded`)."""
     kernels = {"criterion": criterion, "growth": growth, "rule": rule, "mode": mode}
     paths = {role: _import_path(k) for role, k in kernels.items() if k is not None}
     importable = all(p is not None for p in paths.values())
@@ -78,7 +81,8 @@ def drivers(criterion, growth, rule=None, mode=None, weakened: bool = False, sca
         header += "\ncriterion, growth = inlined(criterion), inlined(growth)"
         if rule is None:
             header += "\nrule = None"
-    switches = f"WEAKENED, SCALE_STRESS = {bool(weakened)}, {bool(weakened and scale_stress)}  # SWITCHES"
+    switches = (f"WEAKENED, SCALE_STRESS, GROW_WHILE_LOADED = {bool(weakened)}, {bool(weakened and scale_stress)}, "
+                f"{bool(grow_while_loaded)}  # SWITCHES")
     source = TEMPLATE.read_text().replace(_SWITCHES_LINE, switches)
     if importable and mode is not None:  # the template's default mode line would undo the import
         source = source.replace("\nmode = single_mode\n", "\n")

@@ -75,6 +75,9 @@ def _deck_model(key, registry: Registry) -> type[m.Deck]:
         return create_model("Deck", __base__=m.Deck, materials=materials)
     fields["weak_spots"] = (list[WeakSpot], Field([], description="regions of other strength (factors multiply)"))
     fields["scatter"] = (Scatter | None, Field(None, description="random strength factor per particle"))
+    fields["growth_while"] = (Literal["initiated", "loaded"], Field("initiated", description=(
+        "initiated: a bond's damage grows in every step once its criterion has held; loaded: only in the steps "
+        "in which the criterion holds (Cochran-Banner's opening 'loaded above the spall strength')")))
     damage = create_model("Damage", __base__=m.Model,
                           __doc__="Damage on the bonds of a body (docs/architecture.md §4).", **fields)
     body = create_model("Body", __base__=m.Body,

@@ -17,6 +17,7 @@ import numpy as np
 
 from ..core.damage import ONE_SIDED, SCREENABLE, needs_mask
 from ..core.drivers import drivers
+from ..hookspecs import BodyLattice
 from ..registry import get_registry
 
 # A factor below this is a particle without strength; the floor keeps f^-p finite.
@@ -151,11 +152,12 @@ def compile_damage(deck, scene) -> list[BodyDamage]:
         first, last = int(rows[0]), int(rows[-1]) + 1
         initiation = registry.laws("initiation")[damage.initiation.law].law
         growth = registry.laws("growth")[damage.growth.law].law
-        criterion, p_init = initiation.compile(damage.initiation)
-        grow, p_grow = growth.compile(damage.growth)
+        lattice = BodyLattice(spacing=float(deck.bodies[name].spacing), dimension=scene.dim)
+        criterion, p_init = initiation.compile_for(damage.initiation, lattice)
+        grow, p_grow = growth.compile_for(damage.growth, lattice)
         rule, p_rule = None, np.zeros(1)
         if damage.visibility is not None and damage.visibility.rule != "none":
-            rule, p_rule = registry.laws("visibility")[damage.visibility.rule].law.compile(damage.visibility)
+            rule, p_rule = registry.laws("visibility")[damage.visibility.rule].law.compile_for(damage.visibility, lattice)
         weakened = bool(damage.weak_spots) or damage.scatter is not None
         scale_stress = initiation.strength_exponent is None
         weakness = row_weakness = np.zeros(0)
@@ -168,7 +170,8 @@ def compile_damage(deck, scene) -> list[BodyDamage]:
         out.append(BodyDamage(first, last, criterion, np.asarray(p_init, float), grow,
                               np.asarray(p_grow, float), rule, np.asarray(p_rule, float),
                               needs_mask(initiation_needs), needs_mask(growth_needs), growth.state_size,
-                              drivers(criterion, grow, rule, initiation.mode, weakened, scale_stress),
+                              drivers(criterion, grow, rule, initiation.mode, weakened, scale_stress,
+                                      damage.growth_while == "loaded"),
                               # the screen's bound divides by the row's weakest factor only for an index
                               # with an exponent; a row of stress divided by f has no such bound
                               screened=screened and not (weakened and scale_stress),

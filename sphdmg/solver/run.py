@@ -261,8 +261,16 @@ def _summary(sim: Simulation, status: str, e0: float, wall: float, threads_used:
     if sim.damage_laws:
         from ..io.recorder import broken_pairs
 
-        summary["broken_bonds"] = int(len(broken_pairs(sim.state, s)))
+        pairs = broken_pairs(sim.state, s)
+        summary["broken_bonds"] = int(len(pairs))
         summary["first_bond_failure"] = sim.first_failure if sim.first_failure is not None else -1.0
+        if len(pairs):  # along the scene's last axis, as the cuts (solver.cuts)
+            middle = 0.5 * (s.X[pairs[:, 0], s.dim - 1] + s.X[pairs[:, 1], s.dim - 1])
+            summary["broken_zone_min"], summary["broken_zone_max"] = float(middle.min()), float(middle.max())
+        if sim.first_cuts:  # the earliest body cut through, and the mean of the planes it was cut on first
+            body, (time, planes) = min(sim.first_cuts.items(), key=lambda item: item[1][0])
+            summary["first_cut_body"], summary["first_cut_time"] = body, time
+            summary["first_cut_at"] = float(np.mean(planes))
     return summary
 
 

@@ -3,6 +3,7 @@ that runs them (docs/architecture.md §2.6)."""
 
 from __future__ import annotations
 
+import json
 import time as wallclock
 
 import numpy as np
@@ -165,6 +166,11 @@ class Simulation:
         return self.damage_stage.first_failure
 
     @property
+    def first_cuts(self) -> dict[str, tuple[float, list[float]]]:
+        """{body: (time, planes)} of the damaged bodies cut through so far (solver.cuts)."""
+        return self.damage_stage.cuts.first
+
+    @property
     def profile(self) -> dict[str, float] | None:
         return self.clock.profile
 
@@ -191,7 +197,8 @@ class Simulation:
             self.damage_stage.prepare_checkpoint()
         first = self.damage_stage.first_failure
         return {**self.ledger.accumulated(), "hourglass_power": self.hourglass_work.last,
-                "damage_power": self.damage_work.last, "first_failure": -1.0 if first is None else first}
+                "damage_power": self.damage_work.last, "first_failure": -1.0 if first is None else first,
+                "first_cuts": json.dumps(self.first_cuts)}
 
     def restore(self, attrs: dict, loaded: set[str]):
         """After io has loaded a checkpoint's persistent fields (`loaded`, by field name)
@@ -202,6 +209,9 @@ class Simulation:
             self.damage_stage.restore()
             if attrs.get("first_failure", -1.0) >= 0.0:
                 self.damage_stage.first_failure = float(attrs["first_failure"])
+            cuts = self.damage_stage.cuts
+            cuts.first.update({name: (t, planes) for name, (t, planes) in json.loads(attrs.get("first_cuts", "{}")).items()})
+            cuts.rebuild(st.damage, st.time)
         self.contact.invalidate()
         self.ledger.restore(attrs)
         # the force was taken with the mid-step velocity, which viscosity reads: the pass

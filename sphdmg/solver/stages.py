@@ -23,6 +23,7 @@ import numpy as np
 from ..core.contact import SKIN, contact_pairs
 from ..core.damage import first_modes, lattice_area_scale
 from ..core.kinematics import deformation_pass
+from .cuts import Cuts
 
 
 class Ghosts:
@@ -180,6 +181,8 @@ class DamageStage:
         self.ghosts, self.correction, self.contact = ghosts, correction, contact
         self.calls = 0
         self.first_failure: float | None = None  # time the first bond reached damage 1
+        self.cuts = Cuts(scene, [(int(scene.body[law.first]), law.first, law.last) for law in laws])
+        self._now = 0.0  # the time a failure in update_bond_set happens at
         self._damage_bonds = [backend.build(law.driver.damage_bonds) for law in laws]
         self._visibility_bonds = [backend.build(law.driver.visibility_bonds) for law in laws]
         b = backend
@@ -230,8 +233,9 @@ class DamageStage:
                 self._first_modes(law.first, law.last, s.offsets, st.bond_mode, st.failure_mode)
         if not failures:
             return
+        self._now = st.time + dt  # the stage runs for the end of the step being taken
         if self.first_failure is None:
-            self.first_failure = st.time + dt  # the stage runs for the end of the step being taken
+            self.first_failure = self._now
         # both ends of a bond must see it fail before the rules run, and see what they broke after
         self._symmetrise(s.n, s.offsets, s.reverse, st.damage, st.failed)
         for law, visibility_bonds in zip(self.laws, self._visibility_bonds):
@@ -255,6 +259,7 @@ class DamageStage:
         while True:
             self._rows_with(s.n, s.offsets, st.failed, changed)
             self._record_rest_lengths(s.n, s.offsets, s.neighbours, st.x, st.failed, st.contact_rest)
+            self.cuts.record(st.failed, self._now)
             st.failed[:] = False
             supported_before = st.supported.copy()
             self.correction.run(changed)

@@ -163,11 +163,16 @@ CSV_COLUMNS = ("variant", "status", "worker", "particles", "broken_bonds", "firs
                "gauge_distance")
 
 
+# columns a table has only when some variant has them: damaged decks' cuts and zones
+# (the run's summary, solver.cuts), a sweep's observed orders
+OPTIONAL_COLUMNS = ("first_cut_at", "first_cut_time", "broken_zone_min", "broken_zone_max", "order")
+
+
 def write_csv(path: Path, rows: list[dict]) -> None:
-    """The table as CSV: SI units (seconds), empty where a variant has no value."""
+    """The table as CSV: SI units (seconds, metres), empty where a variant has no value."""
     import csv
 
-    extra = [k for k in ("order",) if any(k in r for r in rows)]
+    extra = [k for k in OPTIONAL_COLUMNS if any(k in r for r in rows)]
     with open(path, "w", newline="") as f:
         writer = csv.DictWriter(f, [*CSV_COLUMNS, *extra, "message", "file"], extrasaction="ignore")
         writer.writeheader()
@@ -179,13 +184,23 @@ def format_table(rows: list[dict], gauge: str | None, quantity: str | None, agai
         value = row.get(key)
         return "-" if value is None or (key == "first_bond_failure" and value < 0) else fmt(value)
 
-    extra = [k for k in ("order",) if any(k in r for r in rows)]
-    head = ["variant", "status", "worker", "particles", "broken bonds", "first failure (us)", "steps", "wall (s)",
-            f"{gauge} {quantity} vs {against} (L1 %)" if gauge else "gauge", *extra]
+    cuts = any("first_cut_at" in r for r in rows)
+    zones = any("broken_zone_min" in r for r in rows)
+    orders = any("order" in r for r in rows)
+    head = ["variant", "status", "worker", "particles", "broken bonds", "first failure (us)",
+            *(["first cut (mm)", "cut at (us)"] if cuts else []), *(["broken zone (mm)"] if zones else []),
+            "steps", "wall (s)", f"{gauge} {quantity} vs {against} (L1 %)" if gauge else "gauge",
+            *(["order"] if orders else [])]
+
+    def zone(r):
+        return "-" if "broken_zone_min" not in r else f"{r['broken_zone_min'] * 1e3:.3f}-{r['broken_zone_max'] * 1e3:.3f}"
+
     body = [[r["variant"], r["status"], r.get("worker") or "-", cell(r, "particles", str), cell(r, "broken_bonds", str),
              cell(r, "first_bond_failure", lambda v: f"{v * 1e6:.4f}"),
+             *([cell(r, "first_cut_at", lambda v: f"{v * 1e3:.3f}"), cell(r, "first_cut_time", lambda v: f"{v * 1e6:.4f}")]
+               if cuts else []), *([zone(r)] if zones else []),
              cell(r, "steps", str), cell(r, "wall_time", lambda v: f"{v:.2f}"),
-             cell(r, "gauge_distance", lambda v: f"{100 * v:.2f}"), *(cell(r, k, lambda v: f"{v:.2f}") for k in extra)]
+             cell(r, "gauge_distance", lambda v: f"{100 * v:.2f}"), *([cell(r, "order", lambda v: f"{v:.2f}")] if orders else [])]
             for r in rows]
     widths = [max(len(line[c]) for line in [head, *body]) for c in range(len(head))]
     return "\n".join("  ".join(c.ljust(w) for c, w in zip(line, widths)).rstrip() for line in [head, *body])

@@ -434,6 +434,8 @@ def row_of(variant: Variant, outcome: dict) -> dict:
     row.update(status=summary["status"], particles=summary["particles"], steps=summary["steps"],
                wall_time=summary["wall_time"], broken_bonds=summary.get("broken_bonds"),
                first_bond_failure=summary.get("first_bond_failure"))
+    row.update({k: summary[k] for k in ("first_cut_at", "first_cut_time", "broken_zone_min", "broken_zone_max")
+                if k in summary})
     if summary.get("message"):
         row["message"] = summary["message"]
     return row
