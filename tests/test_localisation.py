@@ -11,7 +11,7 @@ import copy
 import numpy as np
 import pytest
 
-from conftest import deck_from, example
+from conftest import EXAMPLES, deck_from, example
 from sphdmg.analysis.spall import crossing_bonds, cut_planes, first_cut
 from sphdmg.io.recorder import mean_damage
 from sphdmg.solver import Simulation
@@ -113,3 +113,37 @@ def test_the_plane_converges():
     fine, finer = spall(15e-6), spall(7.5e-6)
     assert abs(fine[0] - finer[0]) < 0.1e-3
     assert fine[1] <= 0.5e-3 and finer[1] <= 0.5e-3
+
+
+def _reload_example():
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("flyer_plate_reload", EXAMPLES / "flyer_plate_reload.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_the_reload_example_tabulates_both_laws(capsys):
+    """examples/flyer_plate_reload.py at 200 and 100 um: a row per law and spacing and
+    the distance between them; both break bonds and reload past the -0.05 GPa the gauge
+    releases to without damage (measured: -0.148 GPa at 200 um with both settings, whose
+    w_crit is four times the paper's there)."""
+    table = _reload_example().main([200.0, 100.0])
+    assert list(table) == ["paper's law", "both settings"]
+    for rows in table.values():
+        assert [r["spacing_um"] for r in rows[:2]] == [200.0, 100.0] and rows[2]["between_um"] == [200.0, 100.0]
+        assert all(r["broken_bonds"] > 0 and r["reload_gpa"] < -0.1 for r in rows[:2])
+    assert "L1 between 200 and 100 um" in capsys.readouterr().out
+
+
+@pytest.mark.slow
+def test_the_flyer_plates_reload_converges_with_both_settings():
+    """The example at 100, 50 and 25 um: with both settings the PMMA gauge's whole
+    history moves less with each halving of the spacing and its reload stays
+    (docs/benchmarks.md, *The reload under refinement*: L1 8.23 % then 2.22 %; with the
+    paper's law 6.09 % then 11.20 %, its reload gone at 25 um)."""
+    rows = _reload_example().main([100.0, 50.0, 25.0])["both settings"]
+    first, second = rows[3]["l1"], rows[4]["l1"]
+    assert second < 0.5 * first, (first, second)
+    assert rows[1]["reload_gpa"] < -0.3 and rows[2]["reload_gpa"] < -0.3
