@@ -182,6 +182,9 @@ BAD = [
      "'displacement_z', got 'stress_xx'"),
     ("no_record", dict(**{"gauges.fixed.record": None}),
      "gauges.fixed.record: required field is missing"),
+    # a grip and no body: a load cell that lost its type, not a particle gauge without a body
+    ("no_type", dict(**{"gauges.fixed.type": None}),
+     "gauges.fixed.type: required field is missing"),
     ("unknown_kind", dict(**{"gauges.fixed.type": "strain_gauge"}),
      "gauges.fixed: expected a particle gauge (body, at, record; type 'particle' or none) or a load cell "
      "(type 'load_cell', boundary, record)"),

@@ -453,7 +453,10 @@ def _gauge_kind(value):
     if isinstance(value, BaseModel):
         return value.type
     if isinstance(value, dict):
-        return value.get("type", "particle")
+        # a gauge with a grip and no body is a load cell that lost its `type`: say that,
+        # not that a particle gauge lacks a body and a position
+        default = "load_cell" if "boundary" in value and "body" not in value else "particle"
+        return value.get("type", default)
     return None
 
 
