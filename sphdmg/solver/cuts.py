@@ -29,9 +29,11 @@ class Cuts:
             layers = np.unique(scene.X[first:last, self.axis])
             if len(layers) < 2:
                 continue
-            self._bonds[b] = (int(scene.offsets[first]), int(scene.offsets[last]))
+            start, stop = int(scene.offsets[first]), int(scene.offsets[last])
+            self._bonds[b] = (start, stop)
             self._layers[b] = layers
             self._planes[b] = 0.5 * (layers[1:] + layers[:-1])
+            self._crossed[b] = self._count(b, np.arange(start, stop)) > 0  # a plane no bond crosses is no cut
         if self._bonds:
             self.rebuild(np.zeros(scene.n_bonds))
 
@@ -56,9 +58,7 @@ class Cuts:
         found cut without a first cut on record (a checkpoint from before cuts were
         kept) is taken as cut at `time`, the latest it can have been."""
         for b, (start, stop) in self._bonds.items():
-            mine = np.arange(start, stop)
-            self._crossed[b] = self._count(b, mine) > 0  # a plane no bond crosses is no cut
-            self._intact[b] = self._count(b, mine[damage[mine] < 1.0])
+            self._intact[b] = self._count(b, start + np.flatnonzero(damage[start:stop] < 1.0))
             if self.scene.body_names[b] not in self.first:
                 self._note_cut(b, time)
 
@@ -74,10 +74,9 @@ class Cuts:
         waiting = [b for b in self._planes if names[b] not in self.first]
         if not waiting:
             return
-        broken = np.flatnonzero(failed)
         for b in waiting:
             start, stop = self._bonds[b]
-            mine = broken[(broken >= start) & (broken < stop)]
+            mine = start + np.flatnonzero(failed[start:stop])
             if len(mine) == 0:
                 continue
             self._intact[b] -= self._count(b, mine)

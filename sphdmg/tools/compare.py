@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from ..deck.load import DeckError, apply_overrides, parse_deck, read_deck_data
+from .studies import SPALL_COLUMNS
 
 
 def parse_vary(text: str) -> tuple[str, list[str]]:
@@ -75,8 +76,9 @@ def compare(deck_path, variants: dict[str, list[str]], output_dir, overrides: li
     saved and printed. The table and the plot are named `<deck>_<name>`. Where the
     variants run (`scheduler`, `workers`, `threads`): `studies.engine`; a script
     that calls this for the default local cluster must start from an
-    `if __name__ == "__main__":` block, since the cluster's worker processes are
-    spawned and import the script's main module (`workers=0` needs none)."""
+    `if __name__ == "__main__":` block wherever the cluster spawns its workers
+    (studies._worker_start_method: off Linux), since a spawned worker imports the
+    script's main module (`workers=0` needs none)."""
     from ..io.plot import plot_gauges
     from .studies import Variant, deck_digest, run_study
 
@@ -163,9 +165,9 @@ CSV_COLUMNS = ("variant", "status", "worker", "particles", "broken_bonds", "firs
                "gauge_distance")
 
 
-# columns a table has only when some variant has them: damaged decks' cuts and zones
-# (the run's summary, solver.cuts), a sweep's observed orders
-OPTIONAL_COLUMNS = ("first_cut_at", "first_cut_time", "broken_zone_min", "broken_zone_max", "order")
+# columns a table has only when some variant has them: damaged decks' cuts and zones, a
+# sweep's observed orders
+OPTIONAL_COLUMNS = (*SPALL_COLUMNS, "order")
 
 
 def write_csv(path: Path, rows: list[dict]) -> None:

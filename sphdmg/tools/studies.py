@@ -425,6 +425,10 @@ def recorded_row(variant: Variant) -> dict | None:
     return {**row, "variant": variant.label, "file": str(variant.path), "reused": True}
 
 
+# what a run's summary says of where a damaged body came apart (solver.cuts), when it did
+SPALL_COLUMNS = ("first_cut_at", "first_cut_time", "broken_zone_min", "broken_zone_max")
+
+
 def row_of(variant: Variant, outcome: dict) -> dict:
     row = {"variant": variant.label, "status": "failed", "file": str(variant.path), "worker": outcome["worker"]}
     summary = outcome.get("summary")
@@ -434,8 +438,7 @@ def row_of(variant: Variant, outcome: dict) -> dict:
     row.update(status=summary["status"], particles=summary["particles"], steps=summary["steps"],
                wall_time=summary["wall_time"], broken_bonds=summary.get("broken_bonds"),
                first_bond_failure=summary.get("first_bond_failure"))
-    row.update({k: summary[k] for k in ("first_cut_at", "first_cut_time", "broken_zone_min", "broken_zone_max")
-                if k in summary})
+    row.update({k: summary[k] for k in SPALL_COLUMNS if k in summary})
     if summary.get("message"):
         row["message"] = summary["message"]
     return row
