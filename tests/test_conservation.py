@@ -80,3 +80,39 @@ def test_grips_that_overwrite_the_initial_velocity_book_no_work_for_it():
     assert e["boundary_work"][0] == 0.0
     assert np.abs(balance - e["total"][0]).max() <= 5e-3 * e["total"][0]
     assert abs(r.summary["energy_drift"]) <= 5e-3
+
+
+def _snapping_bar(cfl: float) -> dict:
+    """A glass bar pulled apart from rest by a linear velocity field (+-5 m/s at its
+    ends): the tension peaks at its middle, which breaks there (maximum stress, a weak
+    particle) and the pieces fly apart ringing."""
+    return deck_from({
+        "title": "a pulled bar snaps", "dimension": 1, "time": {"end": "8 us", "cfl": cfl},
+        "materials": {"glass": {"model": "linear_elastic", "density": 2500, "youngs_modulus": "70 GPa",
+                                "poisson_ratio": 0.0}},
+        "bodies": {"bar": {
+            "material": "glass", "spacing": 2.5e-4, "geometry": {"type": "box", "min": [0], "max": [0.01]},
+            "velocity": {"type": "linear", "axis": 0, "from": -5.0, "to": 5.0},
+            "damage": {"initiation": {"law": "max_stress", "strength": "60 MPa", "measure": "principal"},
+                       "growth": {"law": "immediate"}, "visibility": {"rule": "neighbour_shadow", "mode": 3},
+                       "weak_spots": [{"region": {"min": [0.0048], "max": [0.005]}, "factor": 0.9}]}}},
+    })
+
+
+def test_the_strain_energy_failed_bonds_take_is_booked_as_fracture():
+    """When bonds fail, F of their particles jumps and debris stores nothing: that
+    strain energy is booked as `fracture`, and the balance holds through the fracture,
+    the better the smaller the time step (the step in which the bond set changes
+    kicks with the new forces: an error of order dt). Measured: largest excursion
+    0.73 % at CFL 0.3 and 0.29 % at 0.15; the fracture term 8.5 % of the energy, so
+    unbooked the balance was 9 % off (docs/decisions.md, Damage: *Fracture energy*)."""
+    excursion = {}
+    for cfl in (0.3, 0.15):
+        r = run(_snapping_bar(cfl), write=False, progress=False)
+        e = r.energy
+        balance = e["total"] - e["boundary_work"]
+        assert r.summary["broken_bonds"] > 0
+        assert e["fracture"][-1] > 0.05 * balance[0]
+        excursion[cfl] = np.abs(balance / balance[0] - 1).max()
+    assert excursion[0.3] < 0.01, excursion
+    assert excursion[0.15] < 0.6 * excursion[0.3], excursion

@@ -52,11 +52,13 @@ class Pull:
         recorder = Recorder(sim.scene, ENERGY_KEYS, None, "{}", 3, damage=True)
         self.first_broken = None
         recorder.sample_gauges(sim.state)
+        self.energy_start = sim.measure_energy().total
         while sim.time < deck.time.end:
             sim.step(min(sim.stable_dt(), deck.time.end - sim.time))
             recorder.sample_gauges(sim.state)
             if self.first_broken is None and sim.first_failure is not None:
                 self.first_broken = np.flatnonzero(sim.state.damaging)
+        self.ledger = sim.measure_energy()
         self.gauges = recorder.gauge_arrays()
         cell = self.gauges["load_cell"]
         self.time = cell["time"]
@@ -150,8 +152,24 @@ def test_the_weak_spot_factor_scales_the_peak_stress():
     assert far_field_peak(weaker) == pytest.approx(0.9 * XT, rel=0.05)
 
 
+def _energy_balance(pull: Pull) -> float:
+    """The run's energy, less the grips' work and the initial energy, over the grips' work."""
+    ledger = pull.ledger
+    return (ledger.total - ledger.boundary_work - pull.energy_start) / ledger.boundary_work
+
+
+def test_the_energy_balance_holds_through_the_fracture(pulled):
+    """The grips' work ends as kinetic, strain, hourglass and fracture energy (the strain
+    energy the failed bonds took), within 3 %. Measured: -0.69 %, with a fracture term of
+    8 % of the grips' work; unbooked, the balance was -8.6 % off."""
+    assert _energy_balance(pulled) == pytest.approx(0, abs=0.03)
+    assert pulled.ledger.fracture > 0.05 * pulled.ledger.boundary_work
+
+
 @pytest.mark.slow
 def test_the_shipped_coupon():
+    """Measured: the energy balance -2.7 % (-27 % before the fracture was booked)."""
     shipped = Pull(example("tensile_d3039.json"))
     assert far_field_peak(shipped) == pytest.approx(0.95 * XT, rel=0.05)
     assert shipped.stress.max() == pytest.approx(0.95 * XT, rel=0.05)
+    assert _energy_balance(shipped) == pytest.approx(0, abs=0.03)

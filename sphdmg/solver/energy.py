@@ -15,7 +15,7 @@ import numpy as np
 from ..materials.base import INTERNAL_ENERGY
 
 # the terms a checkpoint keeps: the rest is measured from the state
-ACCUMULATED = ("hourglass", "viscous", "damage", "boundary_work")
+ACCUMULATED = ("hourglass", "viscous", "damage", "fracture", "boundary_work")
 
 
 @dataclass
@@ -29,11 +29,14 @@ class EnergyLedger:
     # work the damaged part of the bond forces did not do: F and the stored energy count a
     # damaging bond whole, its force only by (1 - w)
     damage: float = 0.0
+    # strain energy that left with failed bonds: F jumps when a bond leaves it, and debris stores none
+    fracture: float = 0.0
     boundary_work: float = 0.0  # work done on the body by imposed velocities
 
     @property
     def total(self) -> float:
-        return self.kinetic + self.strain + self.internal + self.contact + self.hourglass + self.viscous + self.damage
+        return (self.kinetic + self.strain + self.internal + self.contact + self.hourglass + self.viscous + self.damage
+                + self.fracture)
 
     def measure(self, scene, state, rate_form: np.ndarray) -> "EnergyLedger":
         """The conservative terms at the state as it is."""
@@ -50,7 +53,7 @@ class EnergyLedger:
 
     def restore(self, attrs: dict):
         for key in ACCUMULATED:
-            if key in attrs:  # checkpoints written before `damage` was booked lack it
+            if key in attrs:  # checkpoints written before `damage` or `fracture` was booked lack them
                 setattr(self, key, float(attrs[key]))
 
 

@@ -76,7 +76,8 @@ class Simulation:
         one_sided = not all(law.pairs_once for law in self.damage_laws)
         self.forces = BondForces(s, st, self.backend, self.params,
                                  s.reverse if one_sided else np.zeros(0, s.reverse.dtype))
-        self.damage_stage = DamageStage(s, st, self.backend, self.damage_laws, self.ghosts, self.correction, self.contact)
+        self.damage_stage = DamageStage(s, st, self.backend, self.damage_laws, self.ghosts, self.correction, self.contact,
+                                        self.deformation)
         self.integration = Integration(s, st, self.backend, self.rate_form)
         self.timestep = TimeStepPolicy(s, self.params, self.backend)
         self.hourglass_work, self.damage_work = PowerBook(), PowerBook()
@@ -114,6 +115,7 @@ class Simulation:
         ledger.hourglass -= self.hourglass_work.work(integration.power(self.state.hourglass_force), dt)
         if self.damage_laws:
             ledger.damage += self.damage_work.work(integration.power(self.state.withheld_force), dt)
+            ledger.fracture += self.damage_stage.take_fracture()
         self.state.time += dt
         clock("integration and boundaries")
         self.state.step += 1

@@ -92,7 +92,10 @@ class DeformationAndStress:
         # the pass compiled with the stress updates of the scene's material models
         self._kernel = backend.build(deformation_pass(scene.stress_kernels))
         self.rate_form = scene.rate_form[scene.material[: scene.n]]
+        self.elastic = ~self.rate_form  # their stored energy is strain energy (solver.energy)
         self.need_rate = bool(self.rate_form.any())
+
+        self._scratch = None  # the outputs of a pass that must not touch the state (stored_energy_now)
 
     def run(self, dt: float):
         s, st = self.scene, self.state
@@ -100,6 +103,23 @@ class DeformationAndStress:
                      st.Linv, st.supported, s.material, s.model, s.stiffness, s.params, s.axes,
                      st.rate_from_velocities, st.F, st.J, st.M, st.sigma, st.deviator, st.material_state,
                      st.stored_energy, st.sound_speed, self.need_rate)
+
+    def stored_energy_now(self) -> np.ndarray:
+        """The stored energy per reference volume of every real particle at the current
+        positions, bond set and L^-1, leaving the state as it is: the pass at dt 0 into
+        scratch copies of what it writes (no material state advances at dt 0)."""
+        s, st = self.scene, self.state
+        if self._scratch is None:
+            self._scratch = [np.empty_like(a) for a in (st.rate_from_velocities, st.F, st.J, st.M, st.sigma,
+                                                         st.deviator, st.material_state, st.stored_energy,
+                                                         st.sound_speed)]
+        for copy, a in zip(self._scratch, (st.rate_from_velocities, st.F, st.J, st.M, st.sigma, st.deviator,
+                                           st.material_state, st.stored_energy, st.sound_speed)):
+            copy[:] = a
+        self._kernel(st.x, st.v, s.X, s.volume, s.offsets, s.neighbours, st.damage, s.gradient_weight, s.dim, s.n,
+                     0.0, st.Linv, st.supported, s.material, s.model, s.stiffness, s.params, s.axes,
+                     *self._scratch, self.need_rate)
+        return self._scratch[7]
 
 
 class Contact:
@@ -176,9 +196,12 @@ class DamageStage:
     damage, damaging, row_damaging, bond_state, failed, bond_mode, failure_mode and the
     particle measures; a failure changes the bond set (Correction, Contact)."""
 
-    def __init__(self, scene, state, backend, laws, ghosts: Ghosts, correction: Correction, contact: Contact):
+    def __init__(self, scene, state, backend, laws, ghosts: Ghosts, correction: Correction, contact: Contact,
+                 deformation: DeformationAndStress):
         self.scene, self.state, self.laws = scene, state, laws
-        self.ghosts, self.correction, self.contact = ghosts, correction, contact
+        self.ghosts, self.correction, self.contact, self.deformation = ghosts, correction, contact, deformation
+        # the strain energy the failed bonds took with them, since the ledger last took it (take_fracture)
+        self.fracture = 0.0
         self.calls = 0
         self.first_failure: float | None = None  # time the first bond reached damage 1
         self.cuts = Cuts(scene, [(int(scene.body[law.first]), law.first, law.last) for law in laws])
@@ -265,7 +288,24 @@ class DamageStage:
             self.correction.run(changed)
             lost = supported_before & ~st.supported
             if not lost.any() or not self._detach(s.n, s.offsets, s.neighbours, lost, st.damage, st.failed):
-                return
+                break
+        self._book_fracture(changed)
+
+    def _book_fracture(self, changed: np.ndarray):
+        """The strain energy of elastic particles whose bond set changed, less what they
+        store with their new bonds at the same positions: F jumps when a failed bond
+        leaves it, and a particle without support stores nothing (docs/decisions.md,
+        Damage: *Fracture energy*). Rate-form materials keep their internal energy."""
+        rows = np.flatnonzero(changed & self.deformation.elastic)
+        if not rows.size:
+            return
+        before = self.state.stored_energy[rows]
+        after = self.deformation.stored_energy_now()[rows]
+        self.fracture += float(self.scene.volume[rows] @ (before - after))
+
+    def take_fracture(self) -> float:
+        booked, self.fracture = self.fracture, 0.0
+        return booked
 
     def prepare_checkpoint(self):
         """The drivers keep the state of laws that grow each pair once in the pair's lower
