@@ -75,3 +75,25 @@ def test_column_with_four_symmetry_planes_is_uniaxial_strain():
     assert diff < 0.02, f"L1 difference {100 * diff:.2f} % of the plateau"
     lateral = np.abs(r3.simulation.state.v[: r3.simulation.scene.n, :2]).max()
     assert lateral < 1e-6 * 100.0, f"lateral velocity {lateral:.2e} m/s: the column is not in uniaxial strain"
+
+
+def test_a_pair_across_a_symmetry_plane_shares_its_damage_with_its_mirror_image():
+    """A bond from i to the image of j and the bond from j to the image of i through the
+    same planes are one pair seen from either side: each is the other's damage partner,
+    and their reference bond vectors are mirror images (R (X_j' - X_i) = X_i' - X_j)."""
+    from sphdmg.setup.scene import build_scene
+    from test_impact_stability import ball_on_cross_ply
+
+    s = build_scene(ball_on_cross_ply(5e-4, "[0/90]s"))
+    rows = np.repeat(np.arange(s.n), np.diff(s.offsets))
+    to_ghost = np.flatnonzero(s.neighbours >= s.n)
+    partner = s.damage_partner[to_ghost]
+    assert len(to_ghost) > 0 and np.all(partner >= 0)
+    assert np.array_equal(s.damage_partner[partner], to_ghost)
+    ghost = s.neighbours[to_ghost].astype(np.int64) - s.n
+    assert np.array_equal(rows[partner], s.ghost_source[ghost])
+    own = s.X[s.neighbours[to_ghost]] - s.X[rows[to_ghost]]
+    mirrored = s.X[s.neighbours[partner]] - s.X[rows[partner]]
+    assert np.allclose(np.einsum("kab,kb->ka", s.ghost_R[ghost], own), -mirrored, atol=1e-12)
+    real = np.flatnonzero(s.neighbours < s.n)
+    assert np.array_equal(s.damage_partner[real], s.reverse[real])

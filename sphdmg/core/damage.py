@@ -196,11 +196,13 @@ def material_stress(axes, sigma, i, j, q):
 
 
 @jit(parallel=True)
-def symmetrise(n, offsets, reverse, damage, failed):
-    """Bond ij and ji end with the larger damage of the two (and both count as failed)."""
+def symmetrise(n, offsets, partner, damage, failed):
+    """Bond ij and ji end with the larger damage of the two (and both count as failed),
+    and so do the two mirror images of a pair across symmetry planes
+    (setup.neighbours.damage_partners)."""
     for i in prange(n):
         for k in range(offsets[i], offsets[i + 1]):
-            r = reverse[k]
+            r = partner[k]
             if r < 0:
                 continue
             if damage[r] > damage[k]:

@@ -94,6 +94,42 @@ def _reverse_rows(offsets, neighbours, n, reverse):
             reverse[k] = first_bond_at_least(offsets, neighbours, j, i)
 
 
+def damage_partners(offsets: np.ndarray, neighbours: np.ndarray, reverse: np.ndarray, n: int,
+                    ghost_source: np.ndarray, ghost_R: np.ndarray, ghost_t: np.ndarray) -> np.ndarray:
+    """For each bond the bond that must carry the same damage: ji for ij, and for a bond
+    from i to the image of j its mirror image, the bond from j to the image of i through
+    the same planes (-1 where that image is missing). A ghost carries no row, so without
+    this the two halves of a pair across a symmetry plane are damaged independently, and
+    a one-sided law (Chang-Chang) breaks one and not the other: their forces then no
+    longer cancel and the momentum along the plane drifts."""
+    partner = reverse.copy()
+    to_ghost = np.flatnonzero(neighbours >= n)
+    if not len(to_ghost):
+        return partner
+    # the planes a ghost went through, as one id per distinct (R, t)
+    transforms = np.round(np.concatenate([ghost_R.reshape(len(ghost_R), 9), ghost_t * 1e9], axis=1), 6)
+    _, transform = np.unique(transforms, axis=0, return_inverse=True)
+    transform = transform.ravel()
+    n_transforms = int(transform.max()) + 1
+    ghost_key = ghost_source * n_transforms + transform  # (source, transform) -> the ghost
+    by_key = np.argsort(ghost_key, kind="stable")
+    rows = np.repeat(np.arange(n), np.diff(offsets))
+    g = neighbours[to_ghost].astype(np.int64) - n
+    i, j = rows[to_ghost], ghost_source[g]
+    wanted = i * n_transforms + transform[g]
+    at = np.searchsorted(ghost_key[by_key], wanted)
+    found = (at < len(by_key)) & (ghost_key[by_key[np.minimum(at, len(by_key) - 1)]] == wanted)
+    image_of_i = n + by_key[np.minimum(at, len(by_key) - 1)]
+    # rows are sorted, so (row, neighbour) is increasing over the whole bond list
+    n_total = n + len(ghost_source)
+    bond_key = rows.astype(np.int64) * n_total + neighbours
+    query = j.astype(np.int64) * n_total + image_of_i
+    k = np.searchsorted(bond_key, query)
+    found &= (k < len(bond_key)) & (bond_key[np.minimum(k, len(bond_key) - 1)] == query)
+    partner[to_ghost] = np.where(found, k, -1)
+    return partner
+
+
 def reverse_bonds(offsets: np.ndarray, neighbours: np.ndarray, n: int) -> np.ndarray:
     """For bond ij the index of bond ji, -1 where j is a ghost."""
     reverse = np.empty(len(neighbours), np.int32)

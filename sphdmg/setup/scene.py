@@ -18,7 +18,7 @@ from ..core.kernel import reference_bond_weights
 from ..materials import kernels as material_kernels
 from ..materials import models as material_models
 from . import geometry as geo
-from .neighbours import reference_bonds, pair_slabs, reverse_bonds
+from .neighbours import damage_partners, reference_bonds, pair_slabs, reverse_bonds
 from .surface import SurfaceOperator, surface_operator
 from .laws import failure_mode_names, strength_factors
 
@@ -67,6 +67,7 @@ class Scene:
     offsets: np.ndarray  # (n + 1,) CSR over real particles
     neighbours: np.ndarray  # (n_bonds,) uint32, may point at ghosts
     reverse: np.ndarray  # (n_bonds,) index of bond ji for bond ij, -1 when j is a ghost
+    damage_partner: np.ndarray  # (n_bonds,) the bond sharing bond k's damage: its reverse, or its mirror image across symmetry planes
     upper: np.ndarray  # (n,) first bond of row i to a j > i (core.forces computes each pair once)
     slab_width: int  # rows this far apart share no pair (neighbours.pair_slabs)
     gradient_weight: np.ndarray  # (n_bonds,) float32, grad_i W_ij = gradient_weight X_ij (core.kernel)
@@ -194,6 +195,7 @@ def build_scene(deck: m.Deck) -> Scene:
     offsets, neighbours = reference_bonds(X, h, body_id, n)
     _check_bonded(offsets, body_id, names)
     reverse = reverse_bonds(offsets, neighbours, n)
+    damage_partner = damage_partners(offsets, neighbours, reverse, n, ghost_source, ghost_R, ghost_t)
     upper, slab_width = pair_slabs(offsets, neighbours, n)
     gradient_weight = np.empty(len(neighbours), np.float32)
     hourglass_weight = np.empty(len(neighbours) if deck.hourglass.coefficient > 0 else 0, np.float32)
@@ -224,6 +226,7 @@ def build_scene(deck: m.Deck) -> Scene:
                  mass=mass, velocity=velocity, material=material, stiffness=stiffness, model=model, params=params,
                  rate_form=rate_form, stress_kernels=stress_kernels, axes=np.ascontiguousarray(axes), ply=ply,
                  wave_speed=wave, density=density[material], hourglass_modulus=hg_modulus, offsets=offsets, neighbours=neighbours, reverse=reverse,
+                 damage_partner=damage_partner,
                  upper=upper, slab_width=slab_width,
                  gradient_weight=gradient_weight, hourglass_weight=hourglass_weight,
                  ghost_source=ghost_source, ghost_R=ghost_R, ghost_t=ghost_t,

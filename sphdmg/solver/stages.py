@@ -223,7 +223,7 @@ class DamageStage:
             if law.rule is not None:
                 visibility_bonds(law.first, law.first, law.rule_params, s.X, s.offsets, s.neighbours, st.damage,
                                  st.failed)
-        self._symmetrise(0, s.offsets, s.reverse, st.damage, st.failed)
+        self._symmetrise(0, s.offsets, s.damage_partner, st.damage, st.failed)
         self._rows_with(0, s.offsets, st.failed, np.zeros(s.n, np.bool_))
         self._detach(0, s.offsets, s.neighbours, np.zeros(s.n, np.bool_), st.damage, st.failed)
         self._first_modes(0, 0, s.offsets, st.bond_mode, st.failure_mode)
@@ -260,12 +260,12 @@ class DamageStage:
         if self.first_failure is None:
             self.first_failure = self._now
         # both ends of a bond must see it fail before the rules run, and see what they broke after
-        self._symmetrise(s.n, s.offsets, s.reverse, st.damage, st.failed)
+        self._symmetrise(s.n, s.offsets, s.damage_partner, st.damage, st.failed)
         for law, visibility_bonds in zip(self.laws, self._visibility_bonds):
             if law.rule is not None:
                 visibility_bonds(law.first, law.last, law.rule_params, s.X, s.offsets, s.neighbours, st.damage,
                                  st.failed)
-        self._symmetrise(s.n, s.offsets, s.reverse, st.damage, st.failed)
+        self._symmetrise(s.n, s.offsets, s.damage_partner, st.damage, st.failed)
         self.update_bond_set()
 
     def update_bond_set(self):

@@ -1,0 +1,87 @@
+"""Stability when a laminate breaks (issue 18): a steel ball of 3 mm radius at 100 m/s
+onto a free 10 x 10 x 2 mm cross-ply IM7/8552 quarter plate, Chang-Chang with tension
+and compression modes and immediate growth. The scene used to run away as the plate
+broke: its energy grew tenfold and most of the plate flew off at over 300 m/s. The
+cause was a failed bond's contact that started pressed (docs/decisions.md, Damage:
+*The ball on the cross-ply plate*). Now it runs to 12 us with momentum and energy
+conserved and no particle faster than three times the impact speed (issue 18's
+bounds: energy within 3 %, momentum within 0.5 %, less than 0.1 % of the mass faster)."""
+
+import numpy as np
+import pytest
+
+from conftest import deck_from
+from sphdmg.solver import Simulation
+
+pytestmark = pytest.mark.validation  # the lanes: tests/conftest.py
+
+IMPACT_SPEED = 100.0
+IM7_8552 = {"model": "orthotropic_elastic", "density": 1580, "e1": "171.42 GPa", "e2": "9.08 GPa", "e3": "9.08 GPa",
+            "g12": "5.29 GPa", "g13": "5.29 GPa", "g23": "2.99 GPa", "nu12": 0.32, "nu13": 0.32, "nu23": 0.52}
+CHANG_CHANG = {"law": "chang_chang", "fibre_tension": "2326.2 MPa", "matrix_tension": "62.3 MPa", "shear": "92.3 MPa",
+               "normal_tension": "62 MPa", "shear_bc": "92 MPa", "shear_ca": "92 MPa", "shear_modulus": "5.29 GPa",
+               "alpha": "2.9e-8 MPa^-3", "fibre_compression": "1200.1 MPa", "matrix_compression": "199.8 MPa"}
+
+
+def ball_on_cross_ply(spacing: float, stacking: str) -> dict:
+    """The quarter scene (symmetry planes x = 0 and y = 0, which a 0/90 stack has), one
+    particle through each ply; the ball starts half a spacing above the plate."""
+    return deck_from({
+        "title": "steel ball on a cross-ply quarter plate", "dimension": 3, "kernel": {"h_factor": 1.3},
+        "time": {"end": "12 us", "cfl": 0.3},
+        "materials": {"im7_8552": IM7_8552,
+                      "steel": {"model": "linear_elastic", "density": 7850, "youngs_modulus": "200 GPa",
+                                "poisson_ratio": 0.29}},
+        "bodies": {
+            "plate": {"material": "im7_8552", "spacing": spacing,
+                      "geometry": {"type": "laminate", "min": [0, 0, 0], "max": [0.01, 0.01, 0.002],
+                                   "stacking": stacking, "ply_thickness": spacing},
+                      "damage": {"initiation": CHANG_CHANG, "growth": {"law": "immediate"}}},
+            "ball": {"material": "steel", "spacing": spacing, "velocity": [0, 0, -IMPACT_SPEED],
+                     "geometry": {"type": "sphere", "center": [0, 0, 0.005 + 0.5 * spacing], "radius": 0.003}}},
+        "boundaries": [{"type": "symmetry", "point": [0, 0, 0], "normal": [1, 0, 0]},
+                       {"type": "symmetry", "point": [0, 0, 0], "normal": [0, 1, 0]}],
+        "contact": [{"bodies": ["ball", "plate"]}],
+    })
+
+
+def impact(deck) -> dict:
+    """Every 10 steps: the energy balance, the momentum along the impact axis, and the
+    mass moving faster than three times the impact speed, each at its worst."""
+    sim = Simulation(deck)
+    s, st, n = sim.scene, sim.state, sim.scene.n
+
+    def balance():
+        ledger = sim.measure_energy()
+        return ledger.total - ledger.boundary_work
+
+    e0, p0 = balance(), float(s.mass @ st.v[:n, 2])
+    worst = {"energy": 0.0, "momentum": 0.0, "fast_mass": 0.0}
+    while sim.time < deck.time.end * (1 - 1e-9):
+        sim.step(min(sim.stable_dt(), deck.time.end - sim.time))
+        if sim.step_count % 10:
+            continue
+        assert np.isfinite(st.v[:n]).all() and np.isfinite(st.x[:n]).all(), f"not finite at {sim.time:.3e} s"
+        speed = np.linalg.norm(st.v[:n], axis=1)
+        worst["energy"] = max(worst["energy"], abs(balance() / e0 - 1))
+        worst["momentum"] = max(worst["momentum"], abs(float(s.mass @ st.v[:n, 2]) / p0 - 1))
+        worst["fast_mass"] = max(worst["fast_mass"], float(s.mass[speed > 3 * IMPACT_SPEED].sum() / s.mass.sum()))
+    ledger = sim.measure_energy()
+    return {**worst, "time": sim.time, "fracture": ledger.fracture / e0, "broken": int((st.damage >= 1).sum())}
+
+
+@pytest.mark.parametrize("spacing, stacking", [
+    pytest.param(5e-4, "[0/90]s", id="coarse"),
+    pytest.param(2.5e-4, "[0/90]2s", id="issue", marks=pytest.mark.slow)])
+def test_the_ball_on_a_cross_ply_plate_does_not_run_away(spacing, stacking):
+    """Measured (worst over the run): energy balance 1.1 % (coarse) and 0.89 % (the issue's
+    0.25 mm scene), peak speed 207 and 264 m/s. Momentum along the impact axis is kept to
+    round-off (1e-15) now that the mirror images of a pair across a symmetry plane share
+    their damage; before, it drifted by 0.50 % and 0.61 %. Before the contact fix the
+    issue's scene stopped at 3.9 us on the energy guard, a plate particle at 1011 m/s."""
+    found = impact(ball_on_cross_ply(spacing, stacking))
+    assert found["time"] == pytest.approx(12e-6, rel=1e-9)
+    assert found["broken"] > 0 and found["fracture"] > 0, "the plate must break for the test to mean anything"
+    assert found["energy"] < 0.03, found
+    assert found["momentum"] < 1e-12, found
+    assert found["fast_mass"] < 1e-3, found
