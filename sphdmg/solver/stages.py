@@ -295,13 +295,17 @@ class DamageStage:
         """The strain energy of elastic particles whose bond set changed, less what they
         store with their new bonds at the same positions: F jumps when a failed bond
         leaves it, and a particle without support stores nothing (docs/decisions.md,
-        Damage: *Fracture energy*). Rate-form materials keep their internal energy."""
+        Damage: *Fracture energy*). Their stored energy becomes the new one. Rate-form
+        materials keep their internal energy."""
         rows = np.flatnonzero(changed & self.deformation.elastic)
         if not rows.size:
             return
         before = self.state.stored_energy[rows]
         after = self.deformation.stored_energy_now()[rows]
         self.fracture += float(self.scene.volume[rows] @ (before - after))
+        # the ledger's strain term, the only reader of the stored energy, then counts the
+        # energy this step ends with once, not both as stored and as fracture
+        self.state.stored_energy[rows] = after
 
     def take_fracture(self) -> float:
         booked, self.fracture = self.fracture, 0.0
