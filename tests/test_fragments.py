@@ -1,8 +1,11 @@
 """Connected components of intact bonds (sphdmg.analysis.fragments)."""
 
 import numpy as np
+import pytest
 
-from sphdmg.analysis.fragments import components
+from conftest import deck_from
+from sphdmg.analysis.fragments import components, radial_cracks
+from sphdmg.setup.scene import build_scene
 
 
 def test_components_of_a_chain_cut_in_two():
@@ -29,3 +32,34 @@ def test_components_of_a_long_chain_against_a_plain_search():
         piece.append(order[k])
     expected[piece] = min(piece)
     assert np.array_equal(label, expected)
+
+
+@pytest.mark.parametrize("angles, open_arc, expected", [
+    ([20.0, 45.0, 70.0], True, 3), ([], True, 0), ([30.0], True, 1),
+    ([10.0, 100.0, 200.0, 300.0], False, 4), ([10.0], False, 0)])
+def test_radial_cracks_counts_the_cuts_through_the_thickness(angles, open_arc, expected):
+    """A plate whose bonds are cut along radial lines from the centre, through the whole
+    thickness: the count is the number of lines (a whole ring needs two to come apart).
+    A cut through half the thickness splits nothing."""
+    full = not open_arc
+    lo = -0.01 if full else 0.0
+    scene = build_scene(deck_from({
+        "title": "plate", "dimension": 3, "time": {"end": 1e-6},
+        "materials": {"m": {"model": "linear_elastic", "density": 1000, "youngs_modulus": 1e9, "poisson_ratio": 0.3}},
+        "bodies": {"plate": {"material": "m", "spacing": 5e-4,
+                             "geometry": {"type": "box", "min": [lo, lo, 0], "max": [0.01, 0.01, 0.002]}}},
+    }))
+    rows = np.repeat(np.arange(scene.n), np.diff(scene.offsets))
+    a, b = scene.X[rows], scene.X[scene.neighbours]
+    damage = np.zeros(len(rows))
+    for angle in angles:
+        t = np.radians(angle)
+        side_a = np.sign(-np.sin(t) * a[:, 0] + np.cos(t) * a[:, 1])
+        side_b = np.sign(-np.sin(t) * b[:, 0] + np.cos(t) * b[:, 1])
+        ahead = (np.cos(t) * (a[:, 0] + b[:, 0]) + np.sin(t) * (a[:, 1] + b[:, 1])) > 0
+        damage[(side_a != side_b) & ahead] = 1.0
+    assert radial_cracks(scene, damage, "plate", (0.0, 0.0), 0.004, 0.008, open_arc=open_arc) == expected
+    if angles:
+        half = damage.copy()
+        half[(a[:, 2] > 0.001) | (b[:, 2] > 0.001)] = 0.0  # the cuts in the lower half only
+        assert radial_cracks(scene, half, "plate", (0.0, 0.0), 0.004, 0.008, open_arc=open_arc) == 0

@@ -1,16 +1,20 @@
-"""Stability when a laminate breaks (issue 18): a steel ball of 3 mm radius at 100 m/s
-onto a free 10 x 10 x 2 mm cross-ply IM7/8552 quarter plate, Chang-Chang with tension
-and compression modes and immediate growth. The scene used to run away as the plate
-broke: its energy grew tenfold and most of the plate flew off at over 300 m/s. The
-cause was a failed bond's contact that started pressed (docs/decisions.md, Damage:
-*The ball on the cross-ply plate*). Now it runs to 12 us with momentum and energy
-conserved and no particle faster than three times the impact speed (issue 18's
-bounds: energy within 3 %, momentum within 0.5 %, less than 0.1 % of the mass faster)."""
+"""The impact scenes of issue 18 stay stable and conservative while a body comes apart.
+
+- A steel ball of 3 mm radius at 100 m/s onto a free 10 x 10 x 2 mm cross-ply IM7/8552
+  quarter plate, Chang-Chang with tension and compression modes and immediate growth.
+  It used to run away as the plate broke: its energy grew tenfold and most of the plate
+  flew off at over 300 m/s. The cause was a failed bond's contact that started pressed
+  (docs/decisions.md, Damage: *The ball on the cross-ply plate*).
+- The paper's steel cube at 240 m/s onto a brittle plate (examples/cube_plate_impact.json).
+
+Both run to their end with momentum and energy conserved and no particle faster than
+three times the impact speed (issue 18's bounds: energy within 3 %, momentum within
+0.5 %, less than 0.1 % of the mass faster)."""
 
 import numpy as np
 import pytest
 
-from conftest import deck_from
+from conftest import deck_from, example
 from sphdmg.solver import Simulation
 
 pytestmark = pytest.mark.validation  # the lanes: tests/conftest.py
@@ -45,11 +49,24 @@ def ball_on_cross_ply(spacing: float, stacking: str) -> dict:
     })
 
 
-def impact(deck) -> dict:
+def cube_on_brittle_plate(layers: int) -> dict:
+    """The example deck with `layers` particles through the plate."""
+    data = example("cube_plate_impact.json")
+    spacing = 3.175e-3 / layers
+    for body in data["bodies"].values():
+        body["spacing"] = spacing
+    bottom = 3.175e-3 + 0.5 * spacing
+    data["bodies"]["cube"]["geometry"]["min"][2], data["bodies"]["cube"]["geometry"]["max"][2] = bottom, bottom + 9.5e-3
+    return deck_from(data)
+
+
+def impact(deck, impact_speed: float = IMPACT_SPEED, projectile: str = "ball") -> dict:
     """Every 10 steps: the energy balance, the momentum along the impact axis, and the
-    mass moving faster than three times the impact speed, each at its worst."""
+    mass moving faster than three times the impact speed, each at its worst; the
+    projectile's mean velocity along the axis at the end."""
     sim = Simulation(deck)
     s, st, n = sim.scene, sim.state, sim.scene.n
+    hitting = s.body[:n] == s.body_names.index(projectile)
 
     def balance():
         ledger = sim.measure_energy()
@@ -65,9 +82,11 @@ def impact(deck) -> dict:
         speed = np.linalg.norm(st.v[:n], axis=1)
         worst["energy"] = max(worst["energy"], abs(balance() / e0 - 1))
         worst["momentum"] = max(worst["momentum"], abs(float(s.mass @ st.v[:n, 2]) / p0 - 1))
-        worst["fast_mass"] = max(worst["fast_mass"], float(s.mass[speed > 3 * IMPACT_SPEED].sum() / s.mass.sum()))
+        worst["fast_mass"] = max(worst["fast_mass"], float(s.mass[speed > 3 * impact_speed].sum() / s.mass.sum()))
     ledger = sim.measure_energy()
-    return {**worst, "time": sim.time, "fracture": ledger.fracture / e0, "broken": int((st.damage >= 1).sum())}
+    projectile_velocity = float(s.mass[:n][hitting] @ st.v[:n][hitting, 2] / s.mass[:n][hitting].sum())
+    return {**worst, "time": sim.time, "fracture": ledger.fracture / e0, "broken": int((st.damage >= 1).sum()),
+            "projectile_velocity": projectile_velocity}
 
 
 @pytest.mark.parametrize("spacing, stacking", [
@@ -79,9 +98,34 @@ def test_the_ball_on_a_cross_ply_plate_does_not_run_away(spacing, stacking):
     round-off (1e-15) now that the mirror images of a pair across a symmetry plane share
     their damage; before, it drifted by 0.50 % and 0.61 %. Before the contact fix the
     issue's scene stopped at 3.9 us on the energy guard, a plate particle at 1011 m/s."""
-    found = impact(ball_on_cross_ply(spacing, stacking))
-    assert found["time"] == pytest.approx(12e-6, rel=1e-9)
-    assert found["broken"] > 0 and found["fracture"] > 0, "the plate must break for the test to mean anything"
+    _assert_stable(impact(ball_on_cross_ply(spacing, stacking)), 12e-6)
+
+
+def _assert_stable(found: dict, end: float):
+    assert found["time"] == pytest.approx(end, rel=1e-9)
+    assert found["broken"] > 0 and found["fracture"] > 0, "the target must break for the test to mean anything"
     assert found["energy"] < 0.03, found
     assert found["momentum"] < 1e-12, found
     assert found["fast_mass"] < 1e-3, found
+
+
+@pytest.fixture(scope="module")
+def cube_coarse() -> dict:
+    return impact(cube_on_brittle_plate(3), 240.0, "cube")
+
+
+def test_the_cube_goes_through_the_brittle_plate_without_blowing_up(cube_coarse):
+    """Three particles through the plate. Measured: energy balance 0.96 %, momentum
+    1e-15, peak speed 514 m/s (under 720); the cube leaves at 210 m/s."""
+    _assert_stable(cube_coarse, 30e-6)
+    assert -240.0 < cube_coarse["projectile_velocity"] < -150.0, cube_coarse
+
+
+@pytest.mark.slow
+def test_the_shipped_cube_scene_and_its_residual_velocity(cube_coarse):
+    """The example's six particles through the plate: as stable, and the cube's residual
+    velocity within 15 % of the coarse run's. Measured: energy 0.66 %, momentum 6e-15,
+    peak speed 542 m/s; 204.4 against 210.2 m/s (2.8 %)."""
+    shipped = impact(cube_on_brittle_plate(6), 240.0, "cube")
+    _assert_stable(shipped, 30e-6)
+    assert shipped["projectile_velocity"] == pytest.approx(cube_coarse["projectile_velocity"], rel=0.15)

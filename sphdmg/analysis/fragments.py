@@ -39,3 +39,33 @@ def components(n: int, i: np.ndarray, j: np.ndarray) -> np.ndarray:
             if np.array_equal(up, label):
                 break
             label = up
+
+
+def radial_cracks(scene, damage: np.ndarray, body: str, centre, r_in: float, r_out: float, open_arc: bool = True,
+                  normal_axis: int = 2, smallest_piece: float = 0.02) -> int:
+    """Cracks through the thickness of a plate that cross the annulus r_in <= r <= r_out
+    around `centre` (in the plane normal to `normal_axis`): the pieces the body's
+    particles in the annulus fall into, joined only by intact bonds between two of them.
+    A crack that does not run through the thickness leaves the layers beside it joined,
+    so it splits nothing. Pieces with fewer than `smallest_piece` of the annulus'
+    particles are debris, not the ground between two cracks. In a model cut by symmetry
+    planes through the centre (a quarter) the annulus is an open arc and k cracks make
+    k + 1 pieces (`open_arc`); a whole ring needs two cracks to fall apart, and k >= 2
+    make k. Bonds to ghosts do not count: they would close the arc."""
+    n = scene.n
+    in_plane = [a for a in range(3) if a != normal_axis][: scene.dim - 1]
+    X = scene.X[:n]
+    r = np.sqrt(sum((X[:, a] - centre[k]) ** 2 for k, a in enumerate(in_plane)))
+    inside = (scene.body[:n] == scene.body_names.index(body)) & (r >= r_in) & (r <= r_out)
+    rows = np.repeat(np.arange(n), np.diff(scene.offsets))
+    ends = scene.neighbours.astype(np.int64)
+    joined = (ends < n) & (damage < 1.0)
+    joined[joined] &= inside[rows[joined]] & inside[ends[joined]]
+    members = np.flatnonzero(inside)
+    if not len(members):
+        return 0
+    _, sizes = np.unique(components(n, rows[joined], ends[joined])[members], return_counts=True)
+    pieces = int((sizes >= smallest_piece * len(members)).sum())
+    if open_arc:
+        return max(pieces - 1, 0)
+    return pieces if pieces >= 2 else 0
