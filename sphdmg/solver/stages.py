@@ -87,6 +87,10 @@ class DeformationAndStress:
     """F, J, the Cauchy stress, M = P L^-1 and the stored energy of every real particle;
     rate-form materials advance their state over dt (core.kinematics)."""
 
+    # the state the pass writes, in the kernel's order
+    WRITES = ("rate_from_velocities", "F", "J", "M", "sigma", "deviator", "material_state", "stored_energy",
+              "sound_speed")
+
     def __init__(self, scene, state, backend):
         self.scene, self.state = scene, state
         # the pass compiled with the stress updates of the scene's material models
@@ -94,15 +98,13 @@ class DeformationAndStress:
         self.rate_form = scene.rate_form[scene.material[: scene.n]]
         self.elastic = ~self.rate_form  # their stored energy is strain energy (solver.energy)
         self.need_rate = bool(self.rate_form.any())
-
-        self._scratch = None  # the outputs of a pass that must not touch the state (stored_energy_now)
+        self._scratch = None  # {name: array} for a pass that must not touch the state (stored_energy_now)
 
     def run(self, dt: float):
         s, st = self.scene, self.state
         self._kernel(st.x, st.v, s.X, s.volume, s.offsets, s.neighbours, st.damage, s.gradient_weight, s.dim, s.n, dt,
                      st.Linv, st.supported, s.material, s.model, s.stiffness, s.params, s.axes,
-                     st.rate_from_velocities, st.F, st.J, st.M, st.sigma, st.deviator, st.material_state,
-                     st.stored_energy, st.sound_speed, self.need_rate)
+                     *(getattr(st, name) for name in self.WRITES), self.need_rate)
 
     def stored_energy_now(self) -> np.ndarray:
         """The stored energy per reference volume of every real particle at the current
@@ -110,16 +112,13 @@ class DeformationAndStress:
         scratch copies of what it writes (no material state advances at dt 0)."""
         s, st = self.scene, self.state
         if self._scratch is None:
-            self._scratch = [np.empty_like(a) for a in (st.rate_from_velocities, st.F, st.J, st.M, st.sigma,
-                                                         st.deviator, st.material_state, st.stored_energy,
-                                                         st.sound_speed)]
-        for copy, a in zip(self._scratch, (st.rate_from_velocities, st.F, st.J, st.M, st.sigma, st.deviator,
-                                           st.material_state, st.stored_energy, st.sound_speed)):
-            copy[:] = a
+            self._scratch = {name: np.empty_like(getattr(st, name)) for name in self.WRITES}
+        for name, copy in self._scratch.items():
+            copy[:] = getattr(st, name)  # a material's update may read what it wrote last
         self._kernel(st.x, st.v, s.X, s.volume, s.offsets, s.neighbours, st.damage, s.gradient_weight, s.dim, s.n,
                      0.0, st.Linv, st.supported, s.material, s.model, s.stiffness, s.params, s.axes,
-                     *self._scratch, self.need_rate)
-        return self._scratch[7]
+                     *self._scratch.values(), self.need_rate)
+        return self._scratch["stored_energy"]
 
 
 class Contact:
