@@ -102,8 +102,7 @@ def _snapping_bar(cfl: float) -> dict:
 def test_the_strain_energy_failed_bonds_take_is_booked_as_fracture():
     """When bonds fail, F of their particles jumps and debris stores nothing: that
     strain energy is booked as `fracture`, and the balance holds through the fracture,
-    the better the smaller the time step (the step in which the bond set changes
-    kicks with the new forces: an error of order dt). Measured: largest excursion
+    the better the smaller the time step. Measured: largest excursion
     0.73 % at CFL 0.3 and 0.29 % at 0.15; the fracture term 8.5 % of the energy, so
     unbooked the balance was 9 % off (docs/decisions.md, Damage: *Fracture energy*)."""
     excursion = {}

@@ -160,15 +160,16 @@ def _energy_balance(pull: Pull) -> float:
 
 def test_the_energy_balance_holds_through_the_fracture(pulled):
     """The grips' work ends as kinetic, strain, hourglass and fracture energy (the strain
-    energy the failed bonds took), within 3 %. Measured: -0.69 %, with a fracture term of
-    8 % of the grips' work; unbooked, the balance was -8.6 % off."""
+    energy the failed bonds took), within 3 %. Measured: -0.59 %, with a fracture term of
+    7.6 % of the grips' work; unbooked, the balance was -8.2 % off."""
     assert _energy_balance(pulled) == pytest.approx(0, abs=0.03)
     assert pulled.ledger.fracture > 0.05 * pulled.ledger.boundary_work
 
 
 @pytest.mark.slow
 def test_the_shipped_coupon():
-    """Measured: the energy balance -2.7 % (-27 % before the fracture was booked)."""
+    """Measured: the energy balance -2.13 % of the grips' work (the summary's drift -3.21 %;
+    -27 % before the fracture was booked)."""
     shipped = Pull(example("tensile_d3039.json"))
     assert far_field_peak(shipped) == pytest.approx(0.95 * XT, rel=0.05)
     assert shipped.stress.max() == pytest.approx(0.95 * XT, rel=0.05)
