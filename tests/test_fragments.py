@@ -63,3 +63,43 @@ def test_radial_cracks_counts_the_cuts_through_the_thickness(angles, open_arc, e
         half = damage.copy()
         half[(a[:, 2] > 0.001) | (b[:, 2] > 0.001)] = 0.0  # the cuts in the lower half only
         assert radial_cracks(scene, half, "plate", (0.0, 0.0), 0.004, 0.008, open_arc=open_arc) == 0
+
+
+def test_each_snapshot_carries_its_fragments(tmp_path):
+    """A pulled bar that snaps (tests/test_conservation.py): every snapshot numbers each
+    particle's fragment, heaviest first, and /fragments/<k> holds each fragment's mass,
+    centre of mass and velocity, which the snapshot's own positions, velocities and the
+    particles' masses reproduce; the summary counts the last snapshot's fragments."""
+    import h5py
+
+    from sphdmg.solver import run
+    from test_conservation import _snapping_bar
+
+    deck = _snapping_bar(0.3)
+    deck.output.every = 2e-6
+    result = run(deck, output=tmp_path / "snap.h5", progress=False)
+    mass = result.simulation.scene.mass
+    with h5py.File(tmp_path / "snap.h5") as f:
+        names = sorted(f["snapshots"])
+        assert sorted(f["fragments"]) == names
+        last = None
+        for name in names:
+            snap, table = f["snapshots"][name], f["fragments"][name]
+            fragment = snap["fragment"][()]
+            count = len(table["mass"])
+            assert sorted(set(fragment.tolist())) == list(range(count))
+            assert np.all(np.diff(table["mass"][()]) <= 0)
+            for k in range(count):
+                members = fragment == k
+                m = mass[members].sum()
+                assert table["mass"][k] == pytest.approx(m, rel=1e-12)
+                assert table["particles"][k] == members.sum()
+                np.testing.assert_allclose(table["centre_of_mass"][k], mass[members] @ snap["position"][members] / m,
+                                           rtol=1e-12, atol=1e-15)
+                np.testing.assert_allclose(table["velocity"][k], mass[members] @ snap["velocity"][members] / m,
+                                           rtol=1e-9, atol=1e-12)
+            last = count
+        assert len(f["fragments"][names[0]]["mass"]) == 1  # whole at t = 0
+        assert last >= 2  # and in pieces at the end
+        assert f["summary"].attrs["fragments"] == last
+        assert f["summary"].attrs["largest_fragments"][0] == pytest.approx(f["fragments"][names[-1]]["mass"][0])

@@ -23,6 +23,30 @@ def fragment_labels(scene, damage: np.ndarray) -> np.ndarray:
     return components(scene.n, rows[intact], ends[intact])
 
 
+def fragments(scene, damage: np.ndarray, x: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """The fragments of the real particles at positions `x`, velocities `v`: each
+    particle's fragment number (0 the heaviest, then by falling mass, ties by the
+    smallest particle index) and per fragment its mass, centre of mass, velocity (of its
+    centre of mass) and particle count. Of the part of the scene that is modelled: in a
+    quarter model a fragment on a symmetry plane stands for it and its images."""
+    n = scene.n
+    label = fragment_labels(scene, damage)
+    roots, member = np.unique(label, return_inverse=True)
+    member = member.ravel()
+    mass = np.bincount(member, weights=scene.mass[:n])
+    order = np.lexsort((roots, -mass))  # heaviest first; the sort keys make it unique
+    number = np.empty(len(roots), np.int64)
+    number[order] = np.arange(len(roots))
+    fragment = number[member]
+    mass = mass[order]
+    weighted = scene.mass[:n, None]
+    centre = np.stack([np.bincount(fragment, weights=weighted[:, 0] * x[:n, a]) for a in range(3)], axis=1)
+    velocity = np.stack([np.bincount(fragment, weights=weighted[:, 0] * v[:n, a]) for a in range(3)], axis=1)
+    table = {"mass": mass, "centre_of_mass": centre / mass[:, None], "velocity": velocity / mass[:, None],
+             "particles": np.bincount(fragment).astype(np.int64)}
+    return fragment.astype(np.int32), table
+
+
 def components(n: int, i: np.ndarray, j: np.ndarray) -> np.ndarray:
     """Connected components of the graph on 0..n-1 with edges (i[k], j[k]), as the
     smallest node of each: union–find in whole-array steps (each edge hooks the larger

@@ -13,6 +13,8 @@ and shapes here must not drift:
                            displacement_<a> are signed positive away from the body
     /energy/<key>          1D series
     /broken_bonds          (m, 2) particle pairs of the bonds broken at the last snapshot
+    /fragments/<000000>    per fragment of that snapshot (its extra `fragment` numbers them): mass,
+                           centre_of_mass, velocity, particles; scenes with damage laws
     /summary               attrs only (written when the run ends, however it ends)
 
 What a restart needs is not here but in the checkpoint file beside it (io.checkpoint),
@@ -66,6 +68,10 @@ class OutputWriter:
                         if int(name) < keep:
                             old.copy(old["snapshots"][name], snapshots, name=name)
                             kept += 1
+                    # each snapshot's fragment table goes with it
+                    for name in sorted(old.get("fragments", {})):
+                        if int(name) < keep:
+                            old.copy(old["fragments"][name], new.require_group("fragments"), name=name)
                     if "broken_bonds" in old:
                         old.copy(old["broken_bonds"], new, name="broken_bonds")
             except (OSError, KeyError, ValueError, RuntimeError) as exc:
@@ -134,6 +140,18 @@ class OutputWriter:
             del self._file["broken_bonds"]
         dset = self._file.create_dataset("broken_bonds", data=np.asarray(pairs, np.int64).reshape(-1, 2))
         dset.attrs["time"] = float(time)
+        self._file.flush()
+
+    def write_fragments(self, snapshot: str, table: dict[str, np.ndarray], time: float) -> None:
+        """(Re)write /fragments/<snapshot>: one row per fragment of that snapshot
+        (analysis.fragments.fragments), in the order of its per-particle `fragment`."""
+        root = self._file.require_group("fragments")
+        if snapshot in root:  # a restart that writes the snapshot again
+            del root[snapshot]
+        group = root.create_group(snapshot)
+        group.attrs["time"] = float(time)
+        for key, arr in table.items():
+            group.create_dataset(key, data=arr)
         self._file.flush()
 
     def write_summary(self, attrs: dict) -> None:

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..analysis.fragments import fragments
 from ..voigt import STRESS_INDEX, VOIGT
 
 _AXIS = {"x": 0, "y": 1, "z": 2}
@@ -134,9 +135,13 @@ class Recorder:
             extra["strength"] = s.strength[: s.n]
         if state.has("failure_mode"):  # scenes with damage laws
             extra["failure_mode"] = failure_modes(state, s)
-        w.write_snapshot(state.step, state.time, x, state.v[: s.n], stress_voigt(state, s.n), mean_damage(state, s),
-                         s.body[: s.n], extra=extra)
+        table = None
         if self.damage:
+            extra["fragment"], table = fragments(s, state.damage, x, state.v)
+        name = w.write_snapshot(state.step, state.time, x, state.v[: s.n], stress_voigt(state, s.n),
+                                mean_damage(state, s), s.body[: s.n], extra=extra)
+        if self.damage:
+            w.write_fragments(name, table, state.time)
             w.write_broken_bonds(broken_pairs(state, s), state.time)
         w.write_gauges(self.gauge_arrays())
         w.write_energy(self.energy_arrays())

@@ -259,10 +259,14 @@ def _summary(sim: Simulation, status: str, e0: float, wall: float, threads_used:
     if sim.profile is not None:
         summary["profile"] = json.dumps(sim.profile)
     if sim.damage_laws:
+        from ..analysis.fragments import fragments
         from ..io.recorder import broken_pairs
 
         pairs = broken_pairs(sim.state, s)
         summary["broken_bonds"] = int(len(pairs))
+        _, table = fragments(s, sim.state.damage, sim.state.x, sim.state.v)
+        summary["fragments"] = int(len(table["mass"]))
+        summary["largest_fragments"] = [float(m) for m in table["mass"][:3]]  # kg, of the part modelled
         summary["first_bond_failure"] = sim.first_failure if sim.first_failure is not None else -1.0
         if len(pairs):  # along the scene's last axis, as the cuts (solver.cuts)
             middle = 0.5 * (s.X[pairs[:, 0], s.dim - 1] + s.X[pairs[:, 1], s.dim - 1])
