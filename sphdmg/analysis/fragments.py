@@ -39,9 +39,9 @@ def fragments(scene, damage: np.ndarray, x: np.ndarray, v: np.ndarray) -> tuple[
     number[order] = np.arange(len(roots))
     fragment = number[member]
     mass = mass[order]
-    weighted = scene.mass[:n, None]
-    centre = np.stack([np.bincount(fragment, weights=weighted[:, 0] * x[:n, a]) for a in range(3)], axis=1)
-    velocity = np.stack([np.bincount(fragment, weights=weighted[:, 0] * v[:n, a]) for a in range(3)], axis=1)
+    m = scene.mass[:n]
+    centre = np.stack([np.bincount(fragment, weights=m * x[:n, a]) for a in range(3)], axis=1)
+    velocity = np.stack([np.bincount(fragment, weights=m * v[:n, a]) for a in range(3)], axis=1)
     table = {"mass": mass, "centre_of_mass": centre / mass[:, None], "velocity": velocity / mass[:, None],
              "particles": np.bincount(fragment).astype(np.int64)}
     return fragment.astype(np.int32), table
