@@ -4,6 +4,7 @@ import json
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 
@@ -36,7 +37,7 @@ def test_bench_bad_options_exit_2(tmp_path):
     out = _bench(tmp_path, "--only", "speed")
     assert out.returncode == 2
     assert out.stderr.strip() == ("error: --only: unknown case(s) speed; expected some of throughput, damage_cost, "
-                                  "startup, lammps, accuracy, studies")
+                                  "startup, impacts, lammps, accuracy, studies")
     out = _bench(tmp_path, "--problems", "taylor")
     assert out.returncode == 2
     assert out.stderr.strip() == ("error: --problems: unknown problem(s) taylor; expected some of elastic_impact, "
@@ -74,3 +75,22 @@ def test_the_shipped_resolutions_are_the_example_decks_own():
         deck = _load(problem, [])
         at_label = _load(problem, _spacing_overrides(problem, RESOLUTIONS[problem][label]))
         assert [b.spacing for b in deck.bodies.values()] == pytest.approx([b.spacing for b in at_label.bodies.values()])
+
+
+def test_the_impact_cases_coarsen_the_examples_as_their_tests_do():
+    """`bench --only impacts` times the impact examples with a few particles through the
+    plate and the projectile half a spacing above it: the decks the CI tests run."""
+    from sphdmg.deck.load import parse_deck
+    from sphdmg.setup.scene import build_scene
+    from sphdmg.tools.bench.speed import IMPACTS, impact_deck
+
+    from conftest import EXAMPLES
+
+    for name, (layers, _) in IMPACTS.items():
+        scene = build_scene(parse_deck(impact_deck(EXAMPLES, name, layers)))
+        plate = scene.body[: scene.n] == scene.body_names.index("plate")
+        z = scene.X[: scene.n, 2]
+        spacing = 2 * z[plate].min()
+        assert len(np.unique(np.round(z[plate] / spacing, 6))) == layers, name
+        gap = z[~plate].min() - z[plate].max()  # particle centres: half a spacing gap plus one spacing
+        assert gap == pytest.approx(1.5 * spacing, rel=0.05), name

@@ -1,7 +1,8 @@
 """The impact scenes of issue 18 stay stable and conservative while a body comes apart.
 
 - A steel ball of 3 mm radius at 100 m/s onto a free 10 x 10 x 2 mm cross-ply IM7/8552
-  quarter plate, Chang-Chang with tension and compression modes and immediate growth.
+  quarter plate, Chang-Chang with tension and compression modes and immediate growth
+  (examples/ball_cross_ply_impact.json).
   It used to run away as the plate broke: its energy grew tenfold and most of the plate
   flew off at over 300 m/s. The cause was a failed bond's contact that started pressed
   (docs/decisions.md, Damage: *The ball on the cross-ply plate*).
@@ -20,33 +21,17 @@ from sphdmg.solver import Simulation
 pytestmark = pytest.mark.validation  # the lanes: tests/conftest.py
 
 IMPACT_SPEED = 100.0
-IM7_8552 = {"model": "orthotropic_elastic", "density": 1580, "e1": "171.42 GPa", "e2": "9.08 GPa", "e3": "9.08 GPa",
-            "g12": "5.29 GPa", "g13": "5.29 GPa", "g23": "2.99 GPa", "nu12": 0.32, "nu13": 0.32, "nu23": 0.52}
-CHANG_CHANG = {"law": "chang_chang", "fibre_tension": "2326.2 MPa", "matrix_tension": "62.3 MPa", "shear": "92.3 MPa",
-               "normal_tension": "62 MPa", "shear_bc": "92 MPa", "shear_ca": "92 MPa", "shear_modulus": "5.29 GPa",
-               "alpha": "2.9e-8 MPa^-3", "fibre_compression": "1200.1 MPa", "matrix_compression": "199.8 MPa"}
 
 
 def ball_on_cross_ply(spacing: float, stacking: str) -> dict:
-    """The quarter scene (symmetry planes x = 0 and y = 0, which a 0/90 stack has), one
-    particle through each ply; the ball starts half a spacing above the plate."""
-    return deck_from({
-        "title": "steel ball on a cross-ply quarter plate", "dimension": 3, "kernel": {"h_factor": 1.3},
-        "time": {"end": "12 us", "cfl": 0.3},
-        "materials": {"im7_8552": IM7_8552,
-                      "steel": {"model": "linear_elastic", "density": 7850, "youngs_modulus": "200 GPa",
-                                "poisson_ratio": 0.29}},
-        "bodies": {
-            "plate": {"material": "im7_8552", "spacing": spacing,
-                      "geometry": {"type": "laminate", "min": [0, 0, 0], "max": [0.01, 0.01, 0.002],
-                                   "stacking": stacking, "ply_thickness": spacing},
-                      "damage": {"initiation": CHANG_CHANG, "growth": {"law": "immediate"}}},
-            "ball": {"material": "steel", "spacing": spacing, "velocity": [0, 0, -IMPACT_SPEED],
-                     "geometry": {"type": "sphere", "center": [0, 0, 0.005 + 0.5 * spacing], "radius": 0.003}}},
-        "boundaries": [{"type": "symmetry", "point": [0, 0, 0], "normal": [1, 0, 0]},
-                       {"type": "symmetry", "point": [0, 0, 0], "normal": [0, 1, 0]}],
-        "contact": [{"bodies": ["ball", "plate"]}],
-    })
+    """examples/ball_cross_ply_impact.json with one particle through each ply of
+    `stacking` at `spacing`; the ball starts half a spacing above the plate."""
+    data = example("ball_cross_ply_impact.json")
+    plate, ball = data["bodies"]["plate"], data["bodies"]["ball"]
+    plate["spacing"] = ball["spacing"] = spacing
+    plate["geometry"].update(stacking=stacking, ply_thickness=spacing)
+    ball["geometry"]["center"][2] = 0.005 + 0.5 * spacing
+    return deck_from(data)
 
 
 def cube_on_brittle_plate(layers: int) -> dict:

@@ -14,7 +14,7 @@ from .accuracy import RESOLUTIONS, run_accuracy
 from .speed import run_speed
 from .studies import run_studies
 
-SPEED_CASES = ("throughput", "damage_cost", "startup", "lammps")
+SPEED_CASES = ("throughput", "damage_cost", "startup", "impacts", "lammps")
 CASES = SPEED_CASES + ("accuracy", "studies")
 PROBLEMS = tuple(RESOLUTIONS)
 

@@ -15,6 +15,9 @@ Cases:
   and again with the cache it left (warm).
 - ``lammps``: the throughput scene in LAMMPS smd/tlsph, when the ``lammps``
   module is installed (``pip install ".[bench]"``); otherwise reported as skipped.
+- ``impacts``: the impact examples (cube on a brittle plate, ball on a cross-ply
+  plate) coarsened, from their first contact through the plate's first fractures:
+  particle-steps per second with contact and damage on, and each stage's share.
 """
 
 from __future__ import annotations
@@ -237,6 +240,43 @@ def _in_child(deck: dict | None, threads: int, steps: int, lammps_cells: int = 0
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
+# the impact examples at CI size: their particles through the plate, the steps timed
+# (after 3 that compile) so that the timing covers the impact and the first fractures
+IMPACTS = {"cube_plate_impact.json": (3, 150), "ball_cross_ply_impact.json": (4, 400)}
+# the stages the step is built around; any other above this share is reported
+MAIN_STAGES, OTHER_STAGE_LIMIT = ("bond forces", "deformation and stress"), 0.25
+
+
+def impact_deck(folder: Path, name: str, layers: int) -> dict:
+    """An impact example with `layers` particles through its plate, the projectile
+    half a spacing above it, as tests/test_impact_stability.py coarsens them."""
+    data = json.loads((folder / name).read_text())
+    data.pop("$schema", None)
+    plate = data["bodies"]["plate"]
+    thickness = _length(plate["geometry"]["max"][2])
+    spacing = thickness / layers
+    for body in data["bodies"].values():
+        body["spacing"] = spacing
+    if plate["geometry"]["type"] == "laminate":
+        plate["geometry"]["ply_thickness"] = spacing
+        plate["geometry"]["stacking"] = "[0/90]" + ("s" if layers == 4 else f"{layers // 4}s")
+    projectile = next(b for k, b in data["bodies"].items() if k != "plate")
+    shape = projectile["geometry"]
+    if shape["type"] == "sphere":
+        shape["center"][2] = thickness + _length(shape["radius"]) + 0.5 * spacing
+    else:
+        height = _length(shape["max"][2]) - _length(shape["min"][2])
+        shape["min"][2], shape["max"][2] = thickness + 0.5 * spacing, thickness + 0.5 * spacing + height
+    data["output"] = {"file": "unused.h5"}
+    return data
+
+
+def _length(value) -> float:
+    from ...deck.units import to_si
+
+    return to_si(value, "length")
+
+
 def _startup(example: Path, repeat: int) -> dict:
     """Wall time of `sphdmg run` on the 1D flyer plate with an empty numba cache
     (cold) and then with the cache it left (warm); medians of `repeat` each."""
@@ -303,6 +343,24 @@ def run_speed(sizes: list[int], threads: list[int], steps: int, only: set[str], 
                 f"warm {results['startup']['warm_s']:.1f} s")
         else:
             say("startup: examples/flyer_plate_1d.json not found (run from a source checkout); skipped")
+
+    if "impacts" in only:
+        from .accuracy import examples_dir
+
+        folder = examples_dir()
+        if folder is None:
+            say("impacts: examples/ not found (run from a source checkout); skipped")
+        else:
+            rows = {}
+            for name, (layers, impact_steps) in IMPACTS.items():
+                r = _median_of(repeat, impact_deck(folder, name, layers), threads[-1], impact_steps)
+                rows[name] = r
+                shares = ", ".join(f"{k} {100 * v:.0f} %" for k, v in list(r["stage_share"].items())[:4])
+                over = [k for k, v in r["stage_share"].items() if k not in MAIN_STAGES and v > OTHER_STAGE_LIMIT]
+                say(f"{name} ({r['particles']} particles, {threads[-1]} threads): "
+                    f"{r['particle_steps_per_s']:.3e} particle-steps/s; {shares}"
+                    + (f"; above {100 * OTHER_STAGE_LIMIT:.0f} %: {', '.join(over)}" if over else ""))
+            results["impacts"] = rows
 
     if "lammps" in only:
         results["lammps"] = None
