@@ -15,34 +15,24 @@ three times the impact speed (issue 18's bounds: energy within 3 %, momentum wit
 import numpy as np
 import pytest
 
-from conftest import deck_from, example
+from conftest import EXAMPLES, deck_from
 from sphdmg.solver import Simulation
+from sphdmg.tools.bench.speed import impact_deck
 
 pytestmark = pytest.mark.validation  # the lanes: tests/conftest.py
 
 IMPACT_SPEED = 100.0
 
 
-def ball_on_cross_ply(spacing: float, stacking: str) -> dict:
-    """examples/ball_cross_ply_impact.json with one particle through each ply of
-    `stacking` at `spacing`; the ball starts half a spacing above the plate."""
-    data = example("ball_cross_ply_impact.json")
-    plate, ball = data["bodies"]["plate"], data["bodies"]["ball"]
-    plate["spacing"] = ball["spacing"] = spacing
-    plate["geometry"].update(stacking=stacking, ply_thickness=spacing)
-    ball["geometry"]["center"][2] = 0.005 + 0.5 * spacing
-    return deck_from(data)
+def ball_on_cross_ply(layers: int) -> dict:
+    """examples/ball_cross_ply_impact.json with `layers` particles through the plate, one
+    a ply, the ball half a spacing above it (as `sphdmg bench --only impacts` runs it)."""
+    return deck_from(impact_deck(EXAMPLES, "ball_cross_ply_impact.json", layers))
 
 
 def cube_on_brittle_plate(layers: int) -> dict:
-    """The example deck with `layers` particles through the plate."""
-    data = example("cube_plate_impact.json")
-    spacing = 3.175e-3 / layers
-    for body in data["bodies"].values():
-        body["spacing"] = spacing
-    bottom = 3.175e-3 + 0.5 * spacing
-    data["bodies"]["cube"]["geometry"]["min"][2], data["bodies"]["cube"]["geometry"]["max"][2] = bottom, bottom + 9.5e-3
-    return deck_from(data)
+    """examples/cube_plate_impact.json with `layers` particles through the plate."""
+    return deck_from(impact_deck(EXAMPLES, "cube_plate_impact.json", layers))
 
 
 def impact(deck, impact_speed: float = IMPACT_SPEED, projectile: str = "ball") -> dict:
@@ -74,16 +64,16 @@ def impact(deck, impact_speed: float = IMPACT_SPEED, projectile: str = "ball") -
             "projectile_velocity": projectile_velocity}
 
 
-@pytest.mark.parametrize("spacing, stacking", [
-    pytest.param(5e-4, "[0/90]s", id="coarse"),
-    pytest.param(2.5e-4, "[0/90]2s", id="issue", marks=pytest.mark.slow)])
-def test_the_ball_on_a_cross_ply_plate_does_not_run_away(spacing, stacking):
+@pytest.mark.parametrize("layers", [
+    pytest.param(4, id="coarse"),  # 0.5 mm, [0/90]s
+    pytest.param(8, id="issue", marks=pytest.mark.slow)])  # 0.25 mm, [0/90]2s: the example
+def test_the_ball_on_a_cross_ply_plate_does_not_run_away(layers):
     """Measured (worst over the run): energy balance 1.1 % (coarse) and 0.89 % (the issue's
     0.25 mm scene), peak speed 207 and 264 m/s. Momentum along the impact axis is kept to
     round-off (1e-15) now that the mirror images of a pair across a symmetry plane share
     their damage; before, it drifted by 0.50 % and 0.61 %. Before the contact fix the
     issue's scene stopped at 3.9 us on the energy guard, a plate particle at 1011 m/s."""
-    _assert_stable(impact(ball_on_cross_ply(spacing, stacking)), 12e-6)
+    _assert_stable(impact(ball_on_cross_ply(layers)), 12e-6)
 
 
 def _assert_stable(found: dict, end: float):

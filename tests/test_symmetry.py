@@ -84,7 +84,7 @@ def test_a_pair_across_a_symmetry_plane_shares_its_damage_with_its_mirror_image(
     from sphdmg.setup.scene import build_scene
     from test_impact_stability import ball_on_cross_ply
 
-    s = build_scene(ball_on_cross_ply(5e-4, "[0/90]s"))
+    s = build_scene(ball_on_cross_ply(4))
     rows = np.repeat(np.arange(s.n), np.diff(s.offsets))
     to_ghost = np.flatnonzero(s.neighbours >= s.n)
     partner = s.damage_partner[to_ghost]

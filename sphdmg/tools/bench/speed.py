@@ -259,13 +259,14 @@ def impact_deck(folder: Path, name: str, layers: int) -> dict:
         body["spacing"] = spacing
     if plate["geometry"]["type"] == "laminate":
         plate["geometry"]["ply_thickness"] = spacing
+        # the example is a symmetric cross-ply; with one ply a layer it keeps its stacking's kind
         plate["geometry"]["stacking"] = "[0/90]" + ("s" if layers == 4 else f"{layers // 4}s")
     projectile = next(b for k, b in data["bodies"].items() if k != "plate")
     shape = projectile["geometry"]
     if shape["type"] == "sphere":
         shape["center"][2] = thickness + _length(shape["radius"]) + 0.5 * spacing
     else:
-        height = _length(shape["max"][2]) - _length(shape["min"][2])
+        height = round(_length(shape["max"][2]) - _length(shape["min"][2]), 12)  # the deck's size, not its round-off
         shape["min"][2], shape["max"][2] = thickness + 0.5 * spacing, thickness + 0.5 * spacing + height
     data["output"] = {"file": "unused.h5"}
     return data
