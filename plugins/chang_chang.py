@@ -88,24 +88,31 @@ def chang_chang_index(q, params):
 def _mode_indices(q, params):
     """The index of each mode in MODES order, 0 where the mode is off, does not select
     the bond, or its stress has the other sign."""
+    return _indices_selecting(q, params, q[Q.DIRECTION] > 0.0, q[Q.DIRECTION + 1] > 0.0, q[Q.DIRECTION + 2] > 0.0)
+
+
+@jit(inline=True)
+def _indices_selecting(q, params, fibre_side, matrix_side, normal_side):
+    """_mode_indices, with the modes of each crack plane selecting the bond or not
+    as the three flags say."""
     s_aa, s_bb, s_cc = q[Q.STRESS_I], q[Q.STRESS_I + 1], q[Q.STRESS_I + 2]
     s_bc, s_ca, s_ab = q[Q.STRESS_I + 3], q[Q.STRESS_I + 4], q[Q.STRESS_I + 5]
     g2 = 2.0 * params[GAB]
     a34 = 0.75 * params[ALPHA]
     shear = (s_ab * s_ab / g2 + a34 * s_ab**4) / (params[SC] ** 2 / g2 + a34 * params[SC] ** 4)
     fibre_t = fibre_c = matrix_t = matrix_c = delamination = 0.0
-    if q[Q.DIRECTION] > 0.0:
+    if fibre_side:
         if s_aa > 0.0:
             fibre_t = (s_aa / params[XT]) ** 2 + shear
         elif s_aa < 0.0 and params[XC] > 0.0:
             fibre_c = (s_aa / params[XC]) ** 2
-    if q[Q.DIRECTION + 1] > 0.0:
+    if matrix_side:
         if s_bb > 0.0:
             matrix_t = (s_bb / params[YT]) ** 2 + shear
         elif s_bb < 0.0 and params[YC] > 0.0:
             half = 0.5 / params[SC]
             matrix_c = ((s_bb * half) ** 2 + ((params[YC] * half) ** 2 - 1.0) * s_bb / params[YC] + shear)
-    if s_cc > 0.0 and q[Q.DIRECTION + 2] > 0.0:
+    if s_cc > 0.0 and normal_side:
         delamination = (s_cc / params[SN]) ** 2 + (s_bc / params[SBC]) ** 2 + (s_ca / params[SCA]) ** 2
     return fibre_t, fibre_c, matrix_t, matrix_c, delamination
 
@@ -114,6 +121,16 @@ def _mode_indices(q, params):
 def chang_chang_with_compression(q, params):
     """The tension modes and those of X_c and Y_c that the deck gives (0: absent)."""
     fibre_t, fibre_c, matrix_t, matrix_c, delamination = _mode_indices(q, params)
+    return max(0.0, fibre_t, fibre_c, matrix_t, matrix_c, delamination)
+
+
+@jit
+def chang_chang_row_bound(q, params):
+    """The largest index any bond of the particle can have: every bond reads the
+    particle's own stress, and its direction only picks which modes select it. With
+    no compression strengths (0) both compression indices are 0, so this bounds
+    chang_chang_index too."""
+    fibre_t, fibre_c, matrix_t, matrix_c, delamination = _indices_selecting(q, params, True, True, True)
     return max(0.0, fibre_t, fibre_c, matrix_t, matrix_c, delamination)
 
 
@@ -141,4 +158,5 @@ def register_initiation_criteria(register):
     # has a linear term, so no power of a strength factor divides the index exactly
     register(InitiationCriterion(name="chang_chang", config=ChangChang, compile=_compile, needs_axes=True,
                                  needs=frozenset({"material_stress", "material_direction"}),
-                                 strength_exponent=None, modes=MODES, mode=chang_chang_mode))
+                                 strength_exponent=None, modes=MODES, mode=chang_chang_mode,
+                                 row_bound=chang_chang_row_bound))

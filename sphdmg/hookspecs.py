@@ -119,6 +119,13 @@ class Law:
         ``von_mises``, the core then skips the rows of particles whose bonds cannot
         reach 1 at the largest value each quantity can take there (core.damage); a
         body far from failing pays almost nothing for its criterion.
+    row_bound
+        initiation criteria only, for one that reads ``material_stress`` and nothing
+        of the bond's other end: ``row_bound(q, params) -> float``, at least the index
+        of every bond of a particle, from a row whose ``STRESS_I`` slots hold that
+        particle's stress in its material axes (``STRESS_J`` and ``DIRECTION`` are
+        zero). With it the core skips the rows below 1 as it does for a ``monotone``
+        criterion (Chang-Chang: its index with every mode selecting the bond).
     strength_exponent
         initiation criteria only: how the index scales with the load, so that a bond
         of strength factor f (weak spots, scatter) fails at f times every strength
@@ -153,6 +160,7 @@ class Law:
     state_size: int = 0
     needs_axes: bool = False
     monotone: bool = False
+    row_bound: Callable | None = None
     strength_exponent: int | None = 1
     modes: tuple[str, ...] = ()
     mode: Callable | None = None

@@ -69,8 +69,9 @@ from conftest import deck_from
 from sphdmg.analysis.spall import crossing_bonds
 from sphdmg.io.recorder import broken_pairs
 from sphdmg.solver import Simulation
+from sphdmg.hookspecs import Q
 from sphdmg_plugins.chang_chang import (DELAMINATION, FIBRE_COMPRESSION, FIBRE_TENSION, MATRIX_COMPRESSION,
-                                        MATRIX_TENSION, MODES)
+                                        MATRIX_TENSION, MODES, ChangChang, _compile, chang_chang_row_bound)
 
 pytestmark = pytest.mark.validation  # the lanes: tests/conftest.py
 
@@ -326,3 +327,26 @@ def test_fine_transverse_cracks_lie_as_the_mode_says_though_more_layers_fail(axi
         rows = np.repeat(np.arange(s.n), np.diff(s.offsets))
         e = s.X[s.neighbours] - s.X[rows]
         assert np.all(e[sim.state.damaging] @ n > 0.0)
+
+
+@pytest.mark.parametrize("compression", [False, True])
+def test_the_row_bound_is_at_least_every_bonds_index(compression):
+    """The damage stage skips a particle whose row bound is below 1
+    (hookspecs.Law.row_bound), so the bound must be at least the index of each of its
+    bonds, whatever the bond's direction: random stresses about the strengths and
+    directions in all eight octants, and the bound equal to the index of a bond
+    that every mode selects."""
+    config = ChangChang(**(CHANG_CHANG | ({"fibre_compression": "1200.1 MPa", "matrix_compression": "199.8 MPa"}
+                                           if compression else {})))
+    criterion, params = _compile(config)
+    rng = np.random.default_rng(7)
+    q = np.zeros(Q.SIZE)
+    for _ in range(2000):
+        q[Q.STRESS_I:Q.STRESS_I + 6] = rng.normal(0.0, 1.0, 6) * [2e9, 8e7, 8e7, 1e8, 1e8, 1e8]
+        q[Q.DIRECTION:Q.DIRECTION + 3] = 0.0
+        bound = chang_chang_row_bound(q, params)
+        for octant in range(8):
+            q[Q.DIRECTION:Q.DIRECTION + 3] = [1.0 if octant >> b & 1 else -1.0 for b in range(3)]
+            assert criterion(q, params) <= bound * (1.0 + 1e-14)
+        assert bound == pytest.approx(criterion(q, params), rel=1e-14)  # the last octant is (+, +, +)
+

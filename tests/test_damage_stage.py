@@ -6,7 +6,7 @@ initiate."""
 import numpy as np
 import pytest
 
-from conftest import cracking_block, deck_from, example
+from conftest import EXAMPLES, cracking_block, deck_from, example
 from sphdmg.core.damage import lattice_area_scale, tension_bounds
 from sphdmg.core.drivers import drivers
 from sphdmg.hookspecs import Q, jit
@@ -15,6 +15,7 @@ from sphdmg.setup.laws import compile_damage
 from sphdmg.setup.scene import build_scene
 from sphdmg.solver import Simulation
 from sphdmg.state import FORMAT_VERSION
+from sphdmg.tools.bench.speed import impact_deck
 
 
 def _block(dim, cells, damage=True, spacing=1e-4, **extra):
@@ -224,13 +225,18 @@ def _with_and_without_screen(deck, end, count_calls):
 
 
 @pytest.mark.validation  # two whole runs, compared
-@pytest.mark.parametrize("scene", ["flyer plate 1D", "flyer plate 1D, weakened", "cracking block 3D"])
+@pytest.mark.parametrize("scene", ["flyer plate 1D", "flyer plate 1D, weakened", "cracking block 3D",
+                                   "ball on a cross-ply plate"])
 def test_skipping_rows_that_cannot_initiate_changes_nothing(scene):
     """The 1D flyer plate spalls late, after most rows have been skipped in
     compression; the block cracks at once, beside a slab that presses it. Weakened:
     the target with Weibull scatter and a weak spot of 0.8 beside the spall plane,
-    where the screen's bound must count the row's weakest neighbour."""
-    if scene.startswith("flyer plate 1D"):
+    where the screen's bound must count the row's weakest neighbour. The ball's
+    plate is screened by Chang-Chang's row bound (its first bond fails at 2.7 us,
+    and 4 us is some 400 bonds broken in every mode's direction)."""
+    if scene == "ball on a cross-ply plate":
+        deck, end = deck_from(impact_deck(EXAMPLES, "ball_cross_ply_impact.json", 4)), 4e-6
+    elif scene.startswith("flyer plate 1D"):
         deck = example("flyer_plate_1d.json")
         if scene.endswith("weakened"):
             deck["bodies"]["target"]["damage"].update(

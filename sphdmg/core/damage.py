@@ -35,6 +35,11 @@ NEEDS = ("traction", "von_mises", "max_principal", "material_stress", "material_
 # any bond of i, and the driver skips the row unless a bond of it is damaging already.
 SCREENABLE = frozenset({"traction", "max_principal", "von_mises"})
 
+# A row is skipped when its bound is below this, not 1: a law's row bound
+# (hookspecs.Law.row_bound) is another function than its criterion, and fused
+# multiply-adds may round the two differently in the last bits.
+SCREEN_BELOW = 1.0 - 1e-9
+
 # Quantities seen from one end of a bond (in i's material axes): the only ones with
 # which the two copies of a bond can grow different damage. Every other quantity is
 # the same number in both copies (Q.AREA to the bit by construction, the means by
@@ -191,8 +196,14 @@ def material_direction(X, axes, i, j):
 @jit(inline=True)
 def material_stress(axes, sigma, i, j, q):
     """i's and j's stress in i's material axes, into q's STRESS_I and STRESS_J slots."""
-    _rotate_voigt(axes[i], sigma[i], q, Q.STRESS_I)
+    own_material_stress(axes, sigma, i, q)
     _rotate_voigt(axes[i], sigma[j], q, Q.STRESS_J)
+
+
+@jit
+def own_material_stress(axes, sigma, i, q):
+    """i's stress in its material axes, into q's STRESS_I slots: what a row bound reads."""
+    _rotate_voigt(axes[i], sigma[i], q, Q.STRESS_I)
 
 
 @jit(parallel=True)

@@ -21,7 +21,8 @@ from numba import prange
 from sphdmg._jit import jit
 from sphdmg.core.damage import (NEED_AREA, NEED_MATERIAL_DIRECTION, NEED_MATERIAL_STRESS, NEED_MAX_PRINCIPAL,
                                 NEED_STRETCH, NEED_TRACTION, NEED_VOLUME_INCREMENT, NEED_VON_MISES, Q_SIZE,
-                                STRESS_SLOTS, material_direction, material_stress, single_mode, stretch, traction)
+                                SCREEN_BELOW, STRESS_SLOTS, material_direction, material_stress, own_material_stress,
+                                single_mode, stretch, traction)
 from sphdmg.hookspecs import Q
 
 
@@ -30,7 +31,7 @@ def inlined(kernel):
     return jit(inline=True)(getattr(kernel, "py_func", kernel))
 
 
-criterion = growth = rule = None  # LAWS
+criterion = growth = rule = row_bound = None  # LAWS
 mode = single_mode
 WEAKENED = SCALE_STRESS = GROW_WHILE_LOADED = False  # SWITCHES
 
@@ -47,7 +48,9 @@ def damage_bonds(first, last, p_init, needs_initiation, p_grow, needs_growth, sc
     one only for what the growth law reads (the needs are core.damage.NEED_ bits).
     `screened`: a row without damaging bonds (`row_damaging`) is skipped when the
     criterion stays below 1 at the bounds of core.damage.SCREENABLE, from `tension`
-    (core.damage.tension_bounds) and the particles' von Mises stress.
+    (core.damage.tension_bounds) and the particles' von Mises stress, or, for a
+    law with a `row_bound` (hookspecs.Law), when that stays below 1 at the
+    particle's own material stress.
     `volume_change` is V0_i dJ_i of this step, per particle, so that the two copies
     of a bond sum the same two numbers (a fused V0_i * dJ_i + V0_j * dJ_j would
     round the two copies differently).
@@ -83,10 +86,12 @@ def damage_bonds(first, last, p_init, needs_initiation, p_grow, needs_growth, sc
             q[Q.TRACTION] = q[Q.MAX_PRINCIPAL] = 0.5 * (tension[i] + tension_max)
             if needs_initiation & NEED_VON_MISES:
                 q[Q.VON_MISES] = 0.5 * (von_mises[i] + von_mises_max)
-            bound = criterion(q, p_init)
+            if needs_initiation & NEED_MATERIAL_STRESS:
+                own_material_stress(axes, sigma, i, q)
+            bound = row_bound(q, p_init)
             if WEAKENED:  # laws.compile_damage screens no SCALE_STRESS body
                 bound *= row_weakness[i]
-            if bound < 1.0:
+            if bound < SCREEN_BELOW:
                 continue
         for k in range(upper[i] if pairs_once else offsets[i], offsets[i + 1]):
             if damage[k] >= 1.0:

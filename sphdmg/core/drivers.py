@@ -32,7 +32,7 @@ _HERE = Path(__file__).resolve().parent
 TEMPLATE = _HERE / "damage_template.py"
 _COMPILED_FROM = (TEMPLATE, _HERE / "damage.py", _HERE / "kernel.py", _HERE / "powers.py", _HERE / "linalg.py",
                   _HERE.parent / "hookspecs.py", _HERE.parent / "_jit.py")
-_LAWS_LINE = "criterion = growth = rule = None  # LAWS"
+_LAWS_LINE = "criterion = growth = rule = row_bound = None  # LAWS"
 _SWITCHES_LINE = "WEAKENED = SCALE_STRESS = GROW_WHILE_LOADED = False  # SWITCHES"
 _loaded: dict[str, ModuleType] = {}
 _scratch: Path | None = None
@@ -65,14 +65,15 @@ def _source_of(kernel) -> bytes:
 
 
 def drivers(criterion, growth, rule=None, mode=None, weakened: bool = False, scale_stress: bool = False,
-            grow_while_loaded: bool = False) -> ModuleType:
+            grow_while_loaded: bool = False, row_bound=None) -> ModuleType:
     """The module whose `damage_bonds` and `visibility_bonds` call these kernels; `mode`
-    None: the criterion's one mode (core.damage.single_mode). `weakened`: the body has
+    None: the criterion's one mode (core.damage.single_mode); `row_bound` None: the
+    screen bounds a row with the criterion itself. `weakened`: the body has
     strength factors; `scale_stress`: its criterion reads the stress divided by them
     (hookspecs.Law.strength_exponent None) instead of having its index divided;
     `grow_while_loaded`: a damaging bond grows only in steps in which its criterion
     holds (the deck's `growth_while: loaded`)."""
-    kernels = {"criterion": criterion, "growth": growth, "rule": rule, "mode": mode}
+    kernels = {"criterion": criterion, "growth": growth, "rule": rule, "mode": mode, "row_bound": row_bound}
     paths = {role: _import_path(k) for role, k in kernels.items() if k is not None}
     importable = all(p is not None for p in paths.values())
     header = _LAWS_LINE
@@ -81,6 +82,8 @@ def drivers(criterion, growth, rule=None, mode=None, weakened: bool = False, sca
         header += "\ncriterion, growth = inlined(criterion), inlined(growth)"
         if rule is None:
             header += "\nrule = None"
+        if row_bound is None:
+            header += "\nrow_bound = criterion"
     switches = (f"WEAKENED, SCALE_STRESS, GROW_WHILE_LOADED = {bool(weakened)}, {bool(weakened and scale_stress)}, "
                 f"{bool(grow_while_loaded)}  # SWITCHES")
     source = TEMPLATE.read_text().replace(_SWITCHES_LINE, switches)
@@ -91,6 +94,7 @@ def drivers(criterion, growth, rule=None, mode=None, weakened: bool = False, sca
     module = generated_module("sphdmg_damage_driver", source, _COMPILED_FROM, kernels.items(), importable, folder)
     if not importable:  # numba reads globals when it compiles, on the first call
         module.criterion, module.growth, module.rule = module.inlined(criterion), module.inlined(growth), rule
+        module.row_bound = row_bound if row_bound is not None else module.criterion
         if mode is not None:
             module.mode = mode
     return module

@@ -38,7 +38,8 @@ class BodyDamage:
     needs_growth: int
     state_size: int
     driver: ModuleType  # damage_bonds and visibility_bonds compiled with these kernels (core.drivers)
-    screened: bool = False  # rows that cannot initiate are skipped (a monotone criterion of SCREENABLE quantities)
+    # rows that cannot initiate are skipped: a monotone criterion of SCREENABLE quantities, or one with a row bound
+    screened: bool = False
     pairs_once: bool = False  # no ONE_SIDED quantity: each pair is grown once, for both its bonds
     # f^-p per particle (n_total; f the strength factor, p the criterion's strength exponent, 1 without one),
     # and its largest over each row and its neighbours (n): empty for a body without weak spots or scatter
@@ -166,12 +167,12 @@ def compile_damage(deck, scene) -> list[BodyDamage]:
         mode_codes = np.array([0] + [numbers[m] for m in criterion_modes(initiation)], np.int8)
         initiation_needs = initiation.needs_of(damage.initiation)
         growth_needs = growth.needs_of(damage.growth)
-        screened = initiation.monotone and initiation_needs <= SCREENABLE
+        screened = (initiation.monotone and initiation_needs <= SCREENABLE) or initiation.row_bound is not None
         out.append(BodyDamage(first, last, criterion, np.asarray(p_init, float), grow,
                               np.asarray(p_grow, float), rule, np.asarray(p_rule, float),
                               needs_mask(initiation_needs), needs_mask(growth_needs), growth.state_size,
                               drivers(criterion, grow, rule, initiation.mode, weakened, scale_stress,
-                                      damage.growth_while == "loaded"),
+                                      damage.growth_while == "loaded", initiation.row_bound),
                               # the screen's bound divides by the row's weakest factor only for an index
                               # with an exponent; a row of stress divided by f has no such bound
                               screened=screened and not (weakened and scale_stress),

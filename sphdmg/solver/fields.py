@@ -16,7 +16,7 @@ from ..state import BONDS, PARTICLES, WITH_GHOSTS, Field, Sizes
 # features a scene may use
 DAMAGE = "damage"  # a body has damage laws
 MEASURES = "particle measures"  # a law reads the von Mises or largest principal stress
-SCREEN = "screen"  # a monotone criterion lets the damage stage skip rows
+SCREEN = "screen"  # a monotone criterion, or one with a row bound, lets the damage stage skip rows
 AREA = "bond area"  # a law reads the interaction area
 
 
