@@ -186,8 +186,8 @@ BAD = [
     ("no_type", dict(**{"gauges.fixed.type": None}),
      "gauges.fixed.type: required field is missing"),
     ("unknown_kind", dict(**{"gauges.fixed.type": "strain_gauge"}),
-     "gauges.fixed: expected a particle gauge (body, at, record; type 'particle' or none) or a load cell "
-     "(type 'load_cell', boundary, record)"),
+     "gauges.fixed: expected a particle gauge (body, at, record; type 'particle' or none), a load cell "
+     "(type 'load_cell', boundary, record) or a body gauge (type 'body', body, record)"),
 ]  # fmt: skip
 
 

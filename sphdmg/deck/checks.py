@@ -141,6 +141,8 @@ def cross_check(deck: m.Deck, base_dir: Path, max_particles: int | None = None) 
         if not isinstance(b, m.Symmetry):
             body_ref(f"boundaries.{k}.body", b.body)
     for name, g in deck.gauges.items():
+        if isinstance(g, m.BodyGauge):
+            body_ref(f"gauges.{name}.body", g.body)
         if isinstance(g, m.Gauge) and body_ref(f"gauges.{name}.body", g.body):
             body = deck.bodies[g.body]
             if not contains(body.geometry, np.array(g.at, float), dim, tol=0.5 * body.spacing)[0]:

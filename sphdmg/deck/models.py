@@ -449,6 +449,22 @@ class LoadCell(Model):
     length: PositiveLength | None = Field(None, description="gauge length: strain = separation change of the grips / length")
 
 
+BodyQuantity = Literal["force_x", "force_y", "force_z", "velocity_x", "velocity_y", "velocity_z",
+                       "position_x", "position_y", "position_z"]
+
+
+class BodyGauge(Model):
+    """A whole body every step: force_<a>, the net force on it, which is what contact
+    and boundaries apply (its internal forces cancel pairwise); velocity_<a> and
+    position_<a>, its centre of mass's. On a projectile: the contact force and the
+    velocity against time."""
+
+    type: Literal["body"]
+    body: str
+    record: Annotated[list[BodyQuantity], AfterValidator(_each_once)] = Field(
+        min_length=1, json_schema_extra={"uniqueItems": True})
+
+
 def _gauge_kind(value):
     if isinstance(value, BaseModel):
         return value.type
@@ -461,10 +477,12 @@ def _gauge_kind(value):
 
 
 AnyGauge = Annotated[
-    Union[Annotated[Gauge, Tag("particle")], Annotated[LoadCell, Tag("load_cell")]],
+    Union[Annotated[Gauge, Tag("particle")], Annotated[LoadCell, Tag("load_cell")],
+          Annotated[BodyGauge, Tag("body")]],
     Discriminator(_gauge_kind, custom_error_type="gauge_kind",
-                  custom_error_message="expected a particle gauge (body, at, record; type 'particle' or none) "
-                                       "or a load cell (type 'load_cell', boundary, record)"),
+                  custom_error_message="expected a particle gauge (body, at, record; type 'particle' or none), "
+                                       "a load cell (type 'load_cell', boundary, record) or a body gauge "
+                                       "(type 'body', body, record)"),
 ]
 
 

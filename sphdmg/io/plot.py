@@ -22,7 +22,7 @@ class PlotError(ValueError):
 
 # the order of the panels; quantities not listed follow, alphabetically
 _PANEL_ORDER = (*STRESS_QUANTITIES,
-                *(f"{kind}_{axis}" for kind in ("velocity", "displacement", "force") for axis in "xyz"))
+                *(f"{kind}_{axis}" for kind in ("velocity", "displacement", "position", "force") for axis in "xyz"))
 
 
 def _unit(quantity: str) -> tuple[float, str]:
@@ -32,7 +32,7 @@ def _unit(quantity: str) -> tuple[float, str]:
         return 1e-9, "GPa, tension positive"
     if quantity.startswith("velocity"):
         return 1.0, "m/s"
-    if quantity.startswith("displacement"):
+    if quantity.startswith(("displacement", "position")):
         return 1e3, "mm"
     if quantity.startswith("force"):
         return 1e-3, "kN"

@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from ..analysis.fragments import fragments
+from ..setup.scene import BODY_GAUGE, LOAD_CELL
 from ..voigt import STRESS_INDEX, VOIGT
 
 _AXIS = {"x": 0, "y": 1, "z": 2}
@@ -38,6 +39,18 @@ def load_cell_value(state, gauge, k: int) -> float:
     if gauge.record[k].startswith("force"):
         return -gauge.outward[k] * float(state.force[particles, a].sum())
     return gauge.outward[k] * float((state.x[particles, a] - gauge.reference[k]).mean())
+
+
+def body_gauge_value(state, scene, gauge, k: int) -> float:
+    """Quantity k of a body gauge (setup.scene.Gauge): force_<a>, the force on the
+    body summed over its particles (internal forces cancel, so contact and boundaries);
+    velocity_<a> and position_<a>, the mass-weighted mean over them."""
+    particles, a = gauge.grip[k], gauge.axis[k]
+    if gauge.record[k].startswith("force"):
+        return float(state.force[particles, a].sum())
+    values = state.v if gauge.record[k].startswith("velocity") else state.x
+    mass = scene.mass[particles]
+    return float(mass @ values[particles, a] / mass.sum())
 
 
 def failure_modes(state, scene) -> np.ndarray:
@@ -109,9 +122,13 @@ class Recorder:
         for g in self.scene.gauges:
             h = self.gauges[g.name]
             h["time"].append(state.time)
-            if g.particle < 0:  # a load cell
+            if g.particle == LOAD_CELL:
                 for k, q in enumerate(g.record):
                     h[q].append(load_cell_value(state, g, k))
+                continue
+            if g.particle == BODY_GAUGE:
+                for k, q in enumerate(g.record):
+                    h[q].append(body_gauge_value(state, self.scene, g, k))
                 continue
             for q in g.record:
                 h[q].append(gauge_value(state, self.scene, g.particle, q))

@@ -25,9 +25,14 @@ from .laws import failure_mode_names, strength_factors
 SPRING_SAFETY = 0.5  # fraction of 2 / omega of a penalty spring taken as its time-step bound
 
 
+LOAD_CELL, BODY_GAUGE = -1, -2  # Gauge.particle of the gauges that record a set of particles
+
+
 @dataclass
 class Gauge:
-    """A particle gauge records `particle`. A load cell (`particle` -1) records, for
+    """A particle gauge records `particle`. A body gauge (`particle` -2) records, for
+    each quantity, over the body's particles `grip[k]`: the sum of force along
+    `axis[k]`, or the mass-weighted mean of v or x. A load cell (`particle` -1) records, for
     each quantity of `record` in turn, over the particles `grip[k]`: force_<a> the sum
     of -force along `axis[k]` (the reaction of a grip that holds its velocity
     constant), displacement_<a> the mean of x - `reference[k]`, both times
@@ -426,7 +431,7 @@ def _load_cell(deck: m.Deck, name: str, g: m.LoadCell, X, body_id, names) -> Gau
     bodies = np.isin(body_id, np.unique(body_id[held]))
     spacing = max(deck.bodies[names[b]].spacing for b in np.unique(body_id[held]))
     offset = X[held, :dim].mean(axis=0) - X[bodies, :dim].mean(axis=0)
-    gauge = Gauge(name, -1, list(g.record))
+    gauge = Gauge(name, LOAD_CELL, list(g.record))
     for quantity in g.record:
         kind, axis = quantity.split("_")
         a = "xyz".index(axis)
@@ -457,6 +462,10 @@ def _gauges(deck: m.Deck, X, body_id, names):
             out.append(_load_cell(deck, name, g, X, body_id, names))
             continue
         members = np.nonzero(body_id == names.index(g.body))[0]
+        if isinstance(g, m.BodyGauge):
+            axes = ["xyz".index(q.split("_")[1]) for q in g.record]
+            out.append(Gauge(name, BODY_GAUGE, list(g.record), grip=[members] * len(axes), axis=axes))
+            continue
         d = np.linalg.norm(X[members, :dim] - np.array(g.at, float), axis=1)
         out.append(Gauge(name, int(members[np.argmin(d)]), list(g.record)))
     return out
