@@ -90,6 +90,10 @@ def _parser() -> argparse.ArgumentParser:
                                        "(default: every quantity the gauges record, a panel each)")
     pl.add_argument("--gauge", help="only the gauge of this name")
     pl.add_argument("--labels", help="legend labels, one per file, separated by commas (default: the file names)")
+    pl.add_argument("--damage", action="store_true",
+                    help="damage maps of the last snapshot instead: each ply's failure modes (a laminate) or the "
+                         "front and back faces, the delamination at each interface, the fragments, and the body "
+                         "gauges' force and velocity (default: <stem>_damage.png beside the HDF5)")
     return p
 
 
@@ -287,6 +291,8 @@ def _cmd_plot(args) -> int:
     for h5 in files:
         if not h5.exists():
             return _fail(f"error: h5: no such file '{h5}'", EXIT_INVALID)
+    if args.damage:
+        return _plot_damage(args, files)
     labels = args.labels.split(",") if args.labels else None
     if labels is not None and len(labels) != len(files):
         return _fail(f"error: --labels: expected {len(files)} labels, one per file, got {len(labels)}", EXIT_INVALID)
@@ -298,6 +304,24 @@ def _cmd_plot(args) -> int:
     except ValueError as exc:
         return _fail(f"error: {'--gauge' if args.gauge else '--quantity'}: {exc}", EXIT_INVALID)
     print(f"gauge plot: {png}")
+    return EXIT_OK
+
+
+def _plot_damage(args, files) -> int:
+    from .io.damage_plot import default_damage_png, plot_damage
+    from .io.plot import PlotError
+
+    if len(files) != 1:
+        return _fail(f"error: --damage: maps one result file, got {len(files)}", EXIT_INVALID)
+    for option in ("quantity", "gauge", "labels"):
+        if getattr(args, option):
+            return _fail(f"error: --{option}: not an option of --damage, which maps the last snapshot", EXIT_INVALID)
+    out = Path(args.output) if args.output else default_damage_png(files[0])
+    try:
+        png = plot_damage(files[0], out)
+    except PlotError as exc:
+        return _fail(f"error: {exc}", EXIT_INVALID)
+    print(f"damage plot: {png}")
     return EXIT_OK
 
 
