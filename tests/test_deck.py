@@ -333,13 +333,30 @@ def example_decks() -> list[Path]:
     return sorted(p for p in EXAMPLES.rglob("*.json") if "custom_plugin" not in p.relative_to(EXAMPLES).parts)
 
 
+# decks at the paper's full resolution: more than a workstation holds, so validating one
+# builds no scene, and their test checks the estimate instead
+FULL = ("sphere_laminate_impact_full.json",)
+
+
 @pytest.mark.validation  # a `sphdmg validate` process per example
-@pytest.mark.parametrize("path", example_decks(), ids=lambda p: str(p.relative_to(EXAMPLES)))
+@pytest.mark.parametrize("path", [p for p in example_decks() if p.name not in FULL],
+                         ids=lambda p: str(p.relative_to(EXAMPLES)))
 def test_example_validates(tmp_path, path):
     result = _cli("validate", path, cwd=tmp_path)
     assert result.returncode == 0, result.stderr
     assert result.stdout.startswith(f"{path}: valid. ")
     assert result.stderr == ""
+
+
+def test_the_full_sphere_panel_is_estimated_before_any_particle_is_made(tmp_path):
+    """The paper's 200 x 200 mm panel at one particle per 0.26 mm ply: 14.2 million
+    particles; held to a million, validation says so from the geometry alone."""
+    code, out, err = _validate(tmp_path, None, "--max-particles", "1000000", text=(EXAMPLES / FULL[0]).read_text())
+    assert code == 2 and out == ""
+    assert err == ("invalid deck deck.json:\n  bodies.panel.spacing: the deck makes about 1.42e+07 particles "
+                   "(volume / spacing^3; body 'panel' about 1.42e+07), about 47.8 GB at 1000 B a particle + 74 bonds "
+                   "x 32 B; expected at most 1000000 particles, as --max-particles sets: coarsen the spacing, or "
+                   "set the limit with --max-particles N\n")
 
 
 # ---------------------------------------------------------------- hostile input (issue 15)
