@@ -78,19 +78,28 @@ def test_the_shipped_resolutions_are_the_example_decks_own():
 
 
 def test_the_impact_cases_coarsen_the_examples_as_their_tests_do():
-    """`bench --only impacts` times the impact examples with a few particles through the
-    plate and the projectile half a spacing above it: the decks the CI tests run."""
+    """`bench --only impacts` times the impact examples coarsened (a few particles
+    through the plate, or the sphere's panel cut down), the projectile half a spacing
+    above the target: the decks the CI tests run."""
     from sphdmg.deck.load import parse_deck
     from sphdmg.setup.scene import build_scene
-    from sphdmg.tools.bench.speed import IMPACTS, impact_deck
+    from sphdmg.tools.bench.speed import IMPACTS, SPHERE_CI_SIDE
 
     from conftest import EXAMPLES
 
-    for name, (layers, _) in IMPACTS.items():
-        scene = build_scene(parse_deck(impact_deck(EXAMPLES, name, layers)))
-        plate = scene.body[: scene.n] == scene.body_names.index("plate")
+    layers = {"cube_plate_impact.json": 3, "ball_cross_ply_impact.json": 4, "sphere_laminate_impact.json": 8}
+    assert set(IMPACTS) == set(layers)
+    for name, (coarsened, _) in IMPACTS.items():
+        scene = build_scene(parse_deck(coarsened(EXAMPLES)))
+        target = next(b for b in ("plate", "panel") if b in scene.body_names)
+        plate = scene.body[: scene.n] == scene.body_names.index(target)
         z = scene.X[: scene.n, 2]
         spacing = 2 * z[plate].min()
-        assert len(np.unique(np.round(z[plate] / spacing, 6))) == layers, name
+        assert len(np.unique(np.round(z[plate] / spacing, 6))) == layers[name], name
         gap = z[~plate].min() - z[plate].max()  # particle centres: half a spacing gap plus one spacing
-        assert gap == pytest.approx(1.5 * spacing, rel=0.05), name
+        if target == "plate":
+            assert gap == pytest.approx(1.5 * spacing, rel=0.05), name
+        else:  # the sphere's surface is half a spacing above; its lattice puts its lowest particle lower
+            assert spacing < gap < 1.5 * spacing, name  # not touching yet: contact reaches a spacing
+            x = scene.X[: scene.n][plate, 0]
+            assert x.max() - x.min() + spacing == pytest.approx(SPHERE_CI_SIDE, abs=0.5 * spacing)

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from sphdmg.analysis.laminate_impact import (angle_between_directions, contact_pulse, face_damage_area,
-                                             interface_delamination, principal_direction)
+                                             interface_delamination, passed_through, principal_direction)
 
 
 def test_a_half_sine_pulse_has_its_peak_and_its_duration():
@@ -55,3 +55,22 @@ def test_delamination_counts_broken_bonds_between_neighbouring_plies():
     broken = np.array([[0, 2], [1, 2], [3, 4], [0, 1], [0, 4], [5, 6]])  # 0-1, 0-1, 1-2, within 0, across two, none
     area = interface_delamination(ply, broken, 2.0)
     assert area.tolist() == [8.0, 4.0]  # particles 0 and 1 of ply 0; particle 3 of ply 1
+
+
+def test_a_projectile_has_passed_when_it_is_below_the_back_face_or_no_back_face_is_left_under_it():
+    s = 1e-3
+    g = np.arange(-5, 6) * s
+    panel_X = np.stack(np.meshgrid(g, g, [0.5 * s, 1.5 * s], indexing="ij"), axis=-1).reshape(-1, 3)
+    ball_X = np.array([[0.0, 0.0, 3.0 * s], [0.0, 0.0, 4.0 * s]])
+    X = np.vstack([panel_X, ball_X])
+    panel = np.arange(len(X)) < len(panel_X)
+    ball = ~panel
+    fragment = np.where(panel, 0, 1)
+    x = X.copy()
+    assert not passed_through(X, x, panel, ball, fragment, s, 2 * s)
+    x[ball, 2] -= 3.2 * s  # its lowest particle at -0.2 mm, the back face at 0.5 mm
+    assert passed_through(X, x, panel, ball, fragment, s, 2 * s)
+    x = X.copy()
+    under = panel & (np.hypot(X[:, 0], X[:, 1]) < 2 * s) & (X[:, 2] < s)
+    fragment[under] = 7  # the back face under it broke off
+    assert passed_through(X, x, panel, ball, fragment, s, 2 * s)

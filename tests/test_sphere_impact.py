@@ -10,39 +10,27 @@ the slow lane runs the example itself and checks what the paper reports.
 
 from __future__ import annotations
 
-import copy
 import json
 
 import numpy as np
 import pytest
 
 from conftest import EXAMPLES, deck_from
-from sphdmg.analysis.laminate_impact import contact_pulse
-from sphdmg.deck.units import to_si
+from sphdmg.analysis.laminate_impact import (angle_between_directions, contact_pulse, face_damage_area,
+                                             interface_delamination, passed_through, principal_direction)
+from sphdmg.io.recorder import broken_pairs, mean_damage
 from sphdmg.solver import Simulation
+from sphdmg.tools.bench.speed import SPHERE_CI_SIDE, panel_cut_to
 
 pytestmark = pytest.mark.validation  # whole runs
 
 SPEED = 138.0
-EXAMPLE = json.loads((EXAMPLES / "sphere_laminate_impact.json").read_text())
 
 
-def panel_cut_to(side: float, end: str) -> dict:
-    """The example with a panel `side` across (clamped in a frame two particles wide, as
-    the example's) and run to `end`."""
-    d = copy.deepcopy(EXAMPLE)
-    d.pop("$schema", None)
-    panel = d["bodies"]["panel"]
-    spacing, top = to_si(panel["spacing"], "length"), to_si(panel["geometry"]["max"][2], "length")
-    half, clamp = side / 2, 2 * spacing
-    panel["geometry"]["min"][:2], panel["geometry"]["max"][:2] = [-half, -half], [half, half]
-    frames = [([-half, -half], [-half + clamp, half]), ([half - clamp, -half], [half, half]),
-              ([-half + clamp, -half], [half - clamp, -half + clamp]), ([-half + clamp, half - clamp], [half - clamp, half])]
-    for boundary, (lo, hi) in zip(d["boundaries"], frames):
-        boundary["region"] = {"min": [*lo, 0.0], "max": [*hi, top]}
+def sphere_on_panel(side: float, end: str):
+    d = panel_cut_to(EXAMPLES, "sphere_laminate_impact.json", side)
     d["time"]["end"] = end
-    d["output"] = {"file": "unused.h5"}
-    return d
+    return deck_from(d)
 
 
 def run_with_checks(deck):
@@ -88,7 +76,7 @@ def _clamp_force(sim, gauge) -> float:
 
 
 def test_the_coarse_sphere_impact_keeps_energy_and_momentum_and_no_particle_runs_away():
-    sim, history, worst = run_with_checks(deck_from(panel_cut_to(24e-3, "20 us")))
+    sim, history, worst = run_with_checks(sphere_on_panel(SPHERE_CI_SIDE, "20 us"))
     assert history["force"].max() > 5e3, "the sphere must strike the panel"
     assert sim.first_failure is not None, "the panel must start to break"
     assert worst["energy"] < 0.03, worst
@@ -99,3 +87,100 @@ def test_the_coarse_sphere_impact_keeps_energy_and_momentum_and_no_particle_runs
     pulse = contact_pulse(history["time"], history["force"])
     assert 0.0 < pulse["start"] < 2.83e-6, pulse
     print(worst, pulse)
+
+
+# ---------------------------------------------------------------- the shipped scene (slow lane)
+
+
+def what_the_paper_reports(sim) -> dict:
+    """At the end of a run: whether the sphere passed the back face, the damaged area of
+    the front and back faces, the angle between each 0 and 90 degree ply's fibres and the
+    long axis of its matrix damage, and the area delaminated at each interface."""
+    s, st = sim.scene, sim.state
+    n = s.n
+    panel = s.body[:n] == s.body_names.index("panel")
+    sphere = ~panel
+    spacing = float(sim.deck.bodies["panel"].spacing)
+    X, x = s.X[:n], st.x[:n]
+    from sphdmg.analysis.fragments import fragments
+
+    fragment, _ = fragments(s, st.damage, x, st.v)
+    damaged = mean_damage(st, s) > 0.0
+    angles = list(sim.deck.bodies["panel"].geometry.stacking)
+    codes = {name: k + 1 for k, name in enumerate(s.failure_modes)}
+    matrix = damaged & np.isin(st.failure_mode[:n], [codes["matrix_tension"], codes["matrix_compression"]])
+    off_fibre = {}
+    for m, angle in enumerate(angles):
+        chosen = matrix & (s.ply[:n] == m)
+        if angle in (0.0, 90.0) and chosen.sum() >= 10:
+            off_fibre[m] = angle_between_directions(principal_direction(X[chosen])[0], angle)
+    return {
+        "passed": passed_through(X, x, panel, sphere, fragment, spacing, 6e-3),
+        "front": face_damage_area(X[panel], damaged[panel], spacing, X[panel, 2].max()),
+        "back": face_damage_area(X[panel], damaged[panel], spacing, X[panel, 2].min()),
+        "off_fibre": off_fibre,
+        "delamination": interface_delamination(s.ply[:n], broken_pairs(st, s), spacing),
+        "same_angle": [angles[m] == angles[m + 1] for m in range(len(angles) - 1)],
+    }
+
+
+@pytest.fixture(scope="module")
+def shipped():
+    deck = deck_from(EXAMPLE_DECK)
+    sim, history, worst = run_with_checks(deck)
+    return {"worst": worst, "history": history, **what_the_paper_reports(sim)}
+
+
+EXAMPLE_DECK = json.loads((EXAMPLES / "sphere_laminate_impact.json").read_text())
+
+
+@pytest.mark.slow
+def test_the_shipped_sphere_impact_keeps_energy_and_momentum_and_no_particle_runs_away(shipped):
+    """Measured over the 100 us: see the example's notes."""
+    worst = shipped["worst"]
+    assert worst["energy"] < 0.03, worst
+    assert worst["momentum"] < 0.005, worst
+    assert worst["fast_mass"] < 1e-3, worst
+
+
+@pytest.mark.slow
+def test_the_back_face_is_damaged_over_a_larger_area_than_the_front(shipped):
+    assert shipped["back"] > shipped["front"], shipped
+
+
+NOT_YET = "the panel comes apart under the sphere: docs/decisions.md, Damage: The sphere on the laminate"
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason=NOT_YET)
+def test_the_sphere_turns_back_without_passing_the_back_face(shipped):
+    assert shipped["history"]["velocity"].max() > 0.0, "the sphere's velocity must reverse"
+    assert not shipped["passed"]
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason=NOT_YET)
+def test_matrix_damage_lies_along_the_fibres_of_the_0_and_90_degree_plies(shipped):
+    assert shipped["off_fibre"] and max(shipped["off_fibre"].values()) < 15.0, shipped["off_fibre"]
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason=NOT_YET)
+def test_delamination_is_largest_between_plies_of_different_angle(shipped):
+    area, same = shipped["delamination"], np.array(shipped["same_angle"])
+    assert area[~same].min() > area[same].max(), area
+
+
+@pytest.mark.slow
+def test_the_contact_pulse_agrees_at_two_resolutions():
+    """The CI panel (24 mm across) at one particle per 0.78 mm and per 0.39 mm ply
+    ([-45/0/45/90]s and [-45/0/45/90]2s), 60 us: peak force and contact duration
+    within 15 %."""
+    pulses = []
+    for k in (1, 2):
+        d = panel_cut_to(EXAMPLES, "sphere_laminate_impact.json", SPHERE_CI_SIDE, repeat=k)
+        d["time"]["end"] = "60 us"
+        pulses.append(contact_pulse(*(lambda h: (h["time"], h["force"]))(run_with_checks(deck_from(d))[1])))
+    coarse, fine = pulses
+    assert fine["peak"] == pytest.approx(coarse["peak"], rel=0.15), pulses
+    assert fine["duration"] == pytest.approx(coarse["duration"], rel=0.15), pulses

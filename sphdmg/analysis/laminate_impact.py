@@ -75,3 +75,19 @@ def interface_delamination(ply: np.ndarray, broken_pairs: np.ndarray, spacing: f
     for m in range(top):
         area[m] = len(np.unique(lower[across & (ply[lower] == m)])) * spacing**2
     return area
+
+
+def passed_through(X: np.ndarray, x: np.ndarray, panel: np.ndarray, projectile: np.ndarray, fragment: np.ndarray,
+                   spacing: float, radius: float) -> bool:
+    """Whether the projectile has passed the panel's back face: no particle of the back
+    layer within `radius` of the impact axis (z through the projectile's reference
+    centre) is still in the panel's largest piece (fragment 0), or the projectile's
+    lowest particle is below the lowest of those that are. `X`, `x`: reference and
+    current positions; `panel`, `projectile`: masks of their particles."""
+    axis = X[projectile, :2].mean(axis=0)
+    bottom = X[panel, 2].min()
+    back = panel & (np.abs(X[:, 2] - bottom) < 0.5 * spacing) & (np.hypot(*(X[:, :2] - axis).T) < radius)
+    intact = back & (fragment == 0)
+    if not intact.any():
+        return True
+    return bool(x[projectile, 2].min() < x[intact, 2].min())

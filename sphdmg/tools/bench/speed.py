@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import resource
 import subprocess
 import sys
@@ -242,7 +243,7 @@ def _in_child(deck: dict | None, threads: int, steps: int, lammps_cells: int = 0
 
 # the impact examples at CI size: their particles through the plate, the steps timed
 # (after 3 that compile) so that the timing covers the impact and the first fractures
-IMPACTS = {"cube_plate_impact.json": (3, 150), "ball_cross_ply_impact.json": (4, 400)}
+SPHERE_CI_SIDE = 24e-3  # the sphere example's panel as its CI test cuts it (m across)
 # the stages the step is built around; any other above this share is reported
 MAIN_STAGES, OTHER_STAGE_LIMIT = ("bond forces", "deformation and stress"), 0.25
 
@@ -270,6 +271,45 @@ def impact_deck(folder: Path, name: str, layers: int) -> dict:
         shape["min"][2], shape["max"][2] = thickness + 0.5 * spacing, thickness + 0.5 * spacing + height
     data["output"] = {"file": "unused.h5"}
     return data
+
+
+def panel_cut_to(folder: Path, name: str, side: float, repeat: int = 1) -> dict:
+    """The sphere-on-panel example with a panel `side` across, clamped in a frame two
+    particles wide as the example's, as tests/test_sphere_impact.py runs it in CI.
+    `repeat` > 1 refines it: the stacking's group `repeat` times as often ("[a/b]s"
+    becomes "[a/b]2s"), plies and spacing as many times thinner, one particle a ply."""
+    data = json.loads((folder / name).read_text())
+    data.pop("$schema", None)
+    panel = data["bodies"]["panel"]
+    top = round(_length(panel["geometry"]["max"][2]), 12)  # the deck's size, not its round-off
+    if repeat > 1:
+        group, count = re.fullmatch(r"(\[.*\])(\d*)s", panel["geometry"]["stacking"]).groups()
+        panel["geometry"]["stacking"] = f"{group}{int(count or 1) * repeat}s"
+        thinner = round(_length(panel["spacing"]) / repeat, 12)
+        panel["geometry"]["ply_thickness"] = thinner
+        for body in data["bodies"].values():
+            body["spacing"] = thinner
+        sphere = next(b for k, b in data["bodies"].items() if k != "panel")["geometry"]
+        sphere["center"][2] = top + _length(sphere["radius"]) + 0.5 * thinner
+    spacing = _length(panel["spacing"])
+    half, clamp = side / 2, 2 * spacing
+    panel["geometry"]["min"][:2], panel["geometry"]["max"][:2] = [-half, -half], [half, half]
+    frames = [([-half, -half], [-half + clamp, half]), ([half - clamp, -half], [half, half]),
+              ([-half + clamp, -half], [half - clamp, -half + clamp]),
+              ([-half + clamp, half - clamp], [half - clamp, half])]
+    for boundary, (lo, hi) in zip(data["boundaries"], frames):
+        boundary["region"] = {"min": [*lo, 0.0], "max": [*hi, top]}
+    data["output"] = {"file": "unused.h5"}
+    return data
+
+
+# the impact examples coarsened as their CI tests run them, and the steps timed
+IMPACTS = {
+    "cube_plate_impact.json": (lambda folder: impact_deck(folder, "cube_plate_impact.json", 3), 150),
+    "ball_cross_ply_impact.json": (lambda folder: impact_deck(folder, "ball_cross_ply_impact.json", 4), 400),
+    "sphere_laminate_impact.json": (lambda folder: panel_cut_to(folder, "sphere_laminate_impact.json",
+                                                                SPHERE_CI_SIDE), 400),
+}
 
 
 def _length(value) -> float:
@@ -353,8 +393,8 @@ def run_speed(sizes: list[int], threads: list[int], steps: int, only: set[str], 
             say("impacts: examples/ not found (run from a source checkout); skipped")
         else:
             rows = {}
-            for name, (layers, impact_steps) in IMPACTS.items():
-                r = _median_of(repeat, impact_deck(folder, name, layers), threads[-1], impact_steps)
+            for name, (coarsened, impact_steps) in IMPACTS.items():
+                r = _median_of(repeat, coarsened(folder), threads[-1], impact_steps)
                 rows[name] = r
                 shares = ", ".join(f"{k} {100 * v:.0f} %" for k, v in list(r["stage_share"].items())[:4])
                 over = [k for k, v in r["stage_share"].items() if k not in MAIN_STAGES and v > OTHER_STAGE_LIMIT]
