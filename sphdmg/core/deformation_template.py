@@ -62,11 +62,12 @@ CHUNK = 64
 @jit(parallel=True)
 def deformation_and_stress(x, v, X, volume, offsets, neighbours, damage, gradient_weight, dim, n, dt, Linv, supported,
                            material, model, stiffness, params, axes, rate_from_velocities,
-                           F, J, M, sigma, deviator, state, stored_energy, sound_speed, need_rate):
+                           F, J, M, sigma, deviator, state, stored_energy, sound_speed, need_rate, rows):
     """F_i (and its rate when a rate-form material needs it), J_i, Cauchy sigma_i,
     M_i = P_i Linv_i (what the force pass needs) and the energy stored per
     reference volume (elastic strain energy, or internal energy), for every real
-    particle. Writes row i only.
+    particle, or for the particles listed in `rows` where it is not empty. Writes
+    row i only, and reads of the arrays it writes row i only.
 
     The rate is the change of F over the step, (F - F_last) / dt: the drift moved
     every particle, ghosts included, by dt times the velocity the rate would sum,
@@ -77,10 +78,13 @@ def deformation_and_stress(x, v, X, volume, offsets, neighbours, damage, gradien
 
     The stress is the material's: `model[mat]` picks one of the table's kernels
     (materials.base.MaterialModel.kernel), compiled in by the DISPATCH line."""
-    for chunk in prange((n + CHUNK - 1) // CHUNK):
+    every = len(rows) == 0
+    count = n if every else len(rows)
+    for chunk in prange((count + CHUNK - 1) // CHUNK):
         work = np.empty((10, 3, 3))
         Fr, Fdot, P, Fnew, material_work = work[0], work[1], work[2], work[3], work[4:]
-        for i in range(chunk * CHUNK, min(n, (chunk + 1) * CHUNK)):
+        for r in range(chunk * CHUNK, min(count, (chunk + 1) * CHUNK)):
+            i = r if every else rows[r]
             # at dt 0 (setup, restore) the material update reads no rate
             sum_velocities = need_rate and dt > 0.0 and rate_from_velocities[i]
             # two inlined copies of one loop, each with `with_rate` fixed: one loop that

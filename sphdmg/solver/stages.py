@@ -100,25 +100,30 @@ class DeformationAndStress:
         self.need_rate = bool(self.rate_form.any())
         self._scratch = None  # {name: array} for a pass that must not touch the state (stored_energy_now)
 
+    # the pass's `rows` for every particle
+    EVERY_ROW = np.zeros(0, np.int64)
+
     def run(self, dt: float):
         s, st = self.scene, self.state
         self._kernel(st.x, st.v, s.X, s.volume, s.offsets, s.neighbours, st.damage, s.gradient_weight, s.dim, s.n, dt,
                      st.Linv, st.supported, s.material, s.model, s.stiffness, s.params, s.axes,
-                     *(getattr(st, name) for name in self.WRITES), self.need_rate)
+                     *(getattr(st, name) for name in self.WRITES), self.need_rate, self.EVERY_ROW)
 
-    def stored_energy_now(self) -> np.ndarray:
-        """The stored energy per reference volume of every real particle at the current
-        positions, bond set and L^-1, leaving the state as it is: the pass at dt 0 into
-        scratch copies of what it writes (no material state advances at dt 0)."""
+    def stored_energy_now(self, rows: np.ndarray) -> np.ndarray:
+        """The stored energy per reference volume of the real particles `rows` (indices,
+        not empty) at the current positions, bond set and L^-1, leaving the state as it
+        is: the pass at dt 0, over those rows only, into scratch copies of what it
+        writes (no material state advances at dt 0)."""
         s, st = self.scene, self.state
         if self._scratch is None:
             self._scratch = {name: np.empty_like(getattr(st, name)) for name in self.WRITES}
+        rows = np.ascontiguousarray(rows, np.int64)
         for name, copy in self._scratch.items():
-            copy[:] = getattr(st, name)  # a material's update may read what it wrote last
+            copy[rows] = getattr(st, name)[rows]  # a material's update may read what it wrote last, in its row
         self._kernel(st.x, st.v, s.X, s.volume, s.offsets, s.neighbours, st.damage, s.gradient_weight, s.dim, s.n,
                      0.0, st.Linv, st.supported, s.material, s.model, s.stiffness, s.params, s.axes,
-                     *self._scratch.values(), self.need_rate)
-        return self._scratch["stored_energy"]
+                     *self._scratch.values(), self.need_rate, rows)
+        return self._scratch["stored_energy"][rows]
 
 
 class Contact:
@@ -300,7 +305,7 @@ class DamageStage:
         if not rows.size:
             return
         before = self.state.stored_energy[rows]
-        after = self.deformation.stored_energy_now()[rows]
+        after = self.deformation.stored_energy_now(rows)
         self.fracture += float(self.scene.volume[rows] @ (before - after))
         # the ledger's strain term, the only reader of the stored energy, then counts the
         # energy this step ends with once, not both as stored and as fracture
