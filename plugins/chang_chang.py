@@ -4,14 +4,17 @@ one-sided bond selection of the paper's Fig. 2.
 From the stress of particle i in its material axes a (fibre), b, c:
 
     shear term  t = (s_ab^2 / (2 G_ab) + 3/4 alpha s_ab^4) / (S_c^2 / (2 G_ab) + 3/4 alpha S_c^4)
-    fibre tension        (s_aa / X_t)^2 + t                       when s_aa > 0
+    fibre tension        (s_aa / X_t)^2 + beta t                  when s_aa > 0
     fibre compression    (s_aa / X_c)^2                           when s_aa < 0
     matrix tension       (s_bb / Y_t)^2 + t                       when s_bb > 0
     matrix compression   (s_bb / 2 S_c)^2 + [(Y_c / 2 S_c)^2 - 1] s_bb / Y_c + t   when s_bb < 0
     delamination (s_cc / S_n)^2 + (s_bc / S_bc)^2 + (s_ca / S_ca)^2   when s_cc > 0
 
 (the numerator's 1/(2 G_ab) is Chang & Chang's; the paper's eq. 27 drops it, which
-leaves it without a consistent dimension). The two compression modes are optional
+leaves it without a consistent dimension). beta (`fibre_shear_weight`, default 1, as
+LS-DYNA's MAT_054 BETA) weights the shear term in fibre tension: at 1 a ply whose
+in-plane shear reaches S_c breaks its fibre bonds whatever their load ("fibre-matrix
+shearing"), at 0 the fibres fail by their own stress alone. The two compression modes are optional
 (`fibre_compression` X_c, `matrix_compression` Y_c): without them the criterion is
 the tension modes' alone, the same kernel as before they existed.
 
@@ -24,8 +27,8 @@ Fibre compression is the maximum-stress form those models use (Chang & Chang's
 laminate analysis left fibre compression out).
 
 A mode at >= 1 makes damaging only the bonds of i on one side of the crack plane it
-opens or crushes: direction . n > 0 with n = a for both fibre modes, b for both matrix
-modes, c for delamination. Under compression nothing opens, and a kink band (fibre
+opens or crushes: direction . n > IN_PLANE (0, but for the round-off of the axes) with
+n = a for both fibre modes, b for both matrix modes, c for delamination. Under compression nothing opens, and a kink band (fibre
 compression) or a crushed matrix plane separates the two sides all the same; the
 plane's normal is the axis of the stress that fails it, and one side, as for the
 tension modes, gives each bond across the plane one owner, so a layer of particles at
@@ -59,9 +62,19 @@ class ChangChang(Config):
     alpha: quantity("inverse_pressure_cubed", ge=0) = Field(0.0, description="nonlinear shear term, Pa^-3 (0: linear)")
     fibre_compression: Stress | None = Field(None, description="X_c; absent: no fibre compression mode")
     matrix_compression: Stress | None = Field(None, description="Y_c, Chang & Chang's matrix compression; absent: no such mode")
+    fibre_shear_weight: Real = Field(1.0, ge=0, le=1, description=(
+        "beta, the weight of the shear term in fibre tension (as LS-DYNA's MAT_054 BETA): 1 Chang & Chang's "
+        "fibre-matrix shearing, 0 maximum stress along the fibres"))
 
 
-XT, YT, SC, SN, SBC, SCA, GAB, ALPHA, XC, YC = range(10)
+XT, YT, SC, SN, SBC, SCA, GAB, ALPHA, XC, YC, BETA = range(11)
+
+# A bond lies on the side of a crack plane that its mode cuts when its direction's
+# component along the plane's normal is above this, not above 0: a bond in the plane
+# crosses no crack, and round-off puts such bonds on either side (a 90 degree ply's
+# axes hold cos 90 = 6e-17, so a bond along its fibres read 6e-17 across them, and its
+# matrix cracks cut half its fibre bonds).
+IN_PLANE = 1e-9
 
 MODES = ("fibre_tension", "fibre_compression", "matrix_tension", "matrix_compression", "delamination")
 FIBRE_TENSION, FIBRE_COMPRESSION, MATRIX_TENSION, MATRIX_COMPRESSION, DELAMINATION = range(1, len(MODES) + 1)
@@ -75,11 +88,11 @@ def chang_chang_index(q, params):
     a34 = 0.75 * params[ALPHA]
     shear = (s_ab * s_ab / g2 + a34 * s_ab**4) / (params[SC] ** 2 / g2 + a34 * params[SC] ** 4)
     index = 0.0
-    if s_aa > 0.0 and q[Q.DIRECTION] > 0.0:
-        index = max(index, (s_aa / params[XT]) ** 2 + shear)
-    if s_bb > 0.0 and q[Q.DIRECTION + 1] > 0.0:
+    if s_aa > 0.0 and q[Q.DIRECTION] > IN_PLANE:
+        index = max(index, (s_aa / params[XT]) ** 2 + params[BETA] * shear)
+    if s_bb > 0.0 and q[Q.DIRECTION + 1] > IN_PLANE:
         index = max(index, (s_bb / params[YT]) ** 2 + shear)
-    if s_cc > 0.0 and q[Q.DIRECTION + 2] > 0.0:
+    if s_cc > 0.0 and q[Q.DIRECTION + 2] > IN_PLANE:
         index = max(index, (s_cc / params[SN]) ** 2 + (s_bc / params[SBC]) ** 2 + (s_ca / params[SCA]) ** 2)
     return index
 
@@ -88,7 +101,8 @@ def chang_chang_index(q, params):
 def _mode_indices(q, params):
     """The index of each mode in MODES order, 0 where the mode is off, does not select
     the bond, or its stress has the other sign."""
-    return _indices_selecting(q, params, q[Q.DIRECTION] > 0.0, q[Q.DIRECTION + 1] > 0.0, q[Q.DIRECTION + 2] > 0.0)
+    return _indices_selecting(q, params, q[Q.DIRECTION] > IN_PLANE, q[Q.DIRECTION + 1] > IN_PLANE,
+                              q[Q.DIRECTION + 2] > IN_PLANE)
 
 
 @jit(inline=True)
@@ -103,7 +117,7 @@ def _indices_selecting(q, params, fibre_side, matrix_side, normal_side):
     fibre_t = fibre_c = matrix_t = matrix_c = delamination = 0.0
     if fibre_side:
         if s_aa > 0.0:
-            fibre_t = (s_aa / params[XT]) ** 2 + shear
+            fibre_t = (s_aa / params[XT]) ** 2 + params[BETA] * shear
         elif s_aa < 0.0 and params[XC] > 0.0:
             fibre_c = (s_aa / params[XC]) ** 2
     if matrix_side:
@@ -148,7 +162,8 @@ def chang_chang_mode(q, params):
 def _compile(c: ChangChang):
     compression = c.fibre_compression is not None or c.matrix_compression is not None
     params = np.array([c.fibre_tension, c.matrix_tension, c.shear, c.normal_tension, c.shear_bc, c.shear_ca,
-                       c.shear_modulus, c.alpha, c.fibre_compression or 0.0, c.matrix_compression or 0.0])
+                       c.shear_modulus, c.alpha, c.fibre_compression or 0.0, c.matrix_compression or 0.0,
+                       c.fibre_shear_weight])
     return (chang_chang_with_compression if compression else chang_chang_index), params
 
 

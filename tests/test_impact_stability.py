@@ -68,8 +68,8 @@ def impact(deck, impact_speed: float = IMPACT_SPEED, projectile: str = "ball") -
     pytest.param(4, id="coarse"),  # 0.5 mm, [0/90]s
     pytest.param(8, id="issue", marks=pytest.mark.slow)])  # 0.25 mm, [0/90]2s: the example
 def test_the_ball_on_a_cross_ply_plate_does_not_run_away(layers):
-    """Measured (worst over the run): energy balance 1.1 % (coarse) and 0.89 % (the issue's
-    0.25 mm scene), peak speed 207 and 264 m/s. Momentum along the impact axis is kept to
+    """Measured (worst over the run): energy balance 0.85 % (coarse) and 1.07 % (the issue's
+    0.25 mm scene), peak speed 239 m/s in the latter. Momentum along the impact axis is kept to
     round-off (1e-15) now that the mirror images of a pair across a symmetry plane share
     their damage; before, it drifted by 0.50 % and 0.61 %. Before the contact fix the
     issue's scene stopped at 3.9 us on the energy guard, a plate particle at 1011 m/s."""

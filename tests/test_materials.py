@@ -127,7 +127,7 @@ def _stress(scene, kernel):
     kernel(x, np.zeros((nt, 3)), s.X, s.volume, s.offsets, s.neighbours, damage, s.gradient_weight, s.dim, n, 0.0,
            Linv, supported, s.material, s.model, s.stiffness, s.params, s.axes, np.zeros(n, bool),
            np.zeros((n, 3, 3)), np.zeros(n), np.zeros((n, 3, 3)), sigma, np.zeros((n, 3, 3)),
-           np.zeros((n, base.N_STATE)), energy, s.wave_speed.copy(), False)
+           np.zeros((n, base.N_STATE)), energy, s.wave_speed.copy(), False, np.zeros(0, np.int64))
     return sigma[:n], energy
 
 
