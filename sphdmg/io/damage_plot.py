@@ -22,7 +22,7 @@ import numpy as np
 
 from ..analysis.laminate_impact import interface_delamination
 from ..deck.stacking import expand
-from .plot import PlotError, _read, _time_unit
+from .plot import PlotError, _read, _time_unit, save_figure
 
 COLUMNS = 4
 LARGEST_FRAGMENTS = 9  # in colours of their own; the rest are debris, drawn grey
@@ -57,11 +57,7 @@ def plot_damage(h5_path, png_path) -> Path:
         for ax in axes.ravel()[len(panels):]:
             ax.set_visible(False)
         fig.suptitle(f"{data['title']}: damage at t = {data['time'] * 1e6:.3g} µs", fontsize=10)
-        fig.tight_layout()
-        try:
-            fig.savefig(png_path, dpi=110)
-        except OSError as exc:
-            raise PlotError(f"{png_path}: cannot write the plot: {exc.strerror or exc}") from None
+        save_figure(fig, png_path, dpi=110)
     finally:
         plt.close(fig)
     return png_path

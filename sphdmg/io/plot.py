@@ -132,14 +132,19 @@ def plot_gauges(h5_paths, png_path, quantity: str | list[str] | None = None,
             ax.legend(fontsize=8)
         # long deck titles wrap instead of running off the figure
         axes[0, 0].set_title(textwrap.fill(" | ".join(dict.fromkeys(titles)), 70), fontsize=10)
-        fig.tight_layout()
-        try:
-            fig.savefig(png_path, dpi=120)
-        except OSError as exc:
-            raise PlotError(f"{png_path}: cannot write the plot: {exc.strerror or exc}") from None
+        save_figure(fig, png_path, dpi=120)
     finally:
         plt.close(fig)  # long batch scripts would otherwise pile up figures
     return png_path
+
+
+def save_figure(fig, png_path: Path, dpi: int):
+    """The figure, laid out, as a PNG; PlotError naming the file where it cannot be written."""
+    fig.tight_layout()
+    try:
+        fig.savefig(png_path, dpi=dpi)
+    except OSError as exc:
+        raise PlotError(f"{png_path}: cannot write the plot: {exc.strerror or exc}") from None
 
 
 def recorded_quantities(h5_paths, gauge: str | None = None) -> list[str]:
