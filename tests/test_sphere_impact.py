@@ -93,7 +93,7 @@ def test_the_coarse_sphere_impact_keeps_energy_and_momentum_and_no_particle_runs
 # ---------------------------------------------------------------- the shipped scene (slow lane)
 
 
-def what_the_paper_reports(sim) -> dict:
+def what_the_paper_reports(sim, deck) -> dict:
     """At the end of a run: whether the sphere passed the back face, the damaged area of
     the front and back faces, the angle between each 0 and 90 degree ply's fibres and the
     long axis of its matrix damage, and the area delaminated at each interface."""
@@ -101,13 +101,13 @@ def what_the_paper_reports(sim) -> dict:
     n = s.n
     panel = s.body[:n] == s.body_names.index("panel")
     sphere = ~panel
-    spacing = float(sim.deck.bodies["panel"].spacing)
+    spacing = float(deck.bodies["panel"].spacing)
     X, x = s.X[:n], st.x[:n]
     from sphdmg.analysis.fragments import fragments
 
     fragment, _ = fragments(s, st.damage, x, st.v)
     damaged = mean_damage(st, s) > 0.0
-    angles = list(sim.deck.bodies["panel"].geometry.stacking)
+    angles = list(deck.bodies["panel"].geometry.stacking)
     codes = {name: k + 1 for k, name in enumerate(s.failure_modes)}
     matrix = damaged & np.isin(st.failure_mode[:n], [codes["matrix_tension"], codes["matrix_compression"]])
     off_fibre = {}
@@ -129,7 +129,7 @@ def what_the_paper_reports(sim) -> dict:
 def shipped():
     deck = deck_from(EXAMPLE_DECK)
     sim, history, worst = run_with_checks(deck)
-    return {"worst": worst, "history": history, **what_the_paper_reports(sim)}
+    return {"worst": worst, "history": history, **what_the_paper_reports(sim, deck)}
 
 
 EXAMPLE_DECK = json.loads((EXAMPLES / "sphere_laminate_impact.json").read_text())
