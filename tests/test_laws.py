@@ -228,7 +228,42 @@ def cc_row(direction, aa=0.0, bb=0.0, cc=0.0, bc=0.0, ca=0.0, ab=0.0):
 
 def test_chang_chang_params_with_units():
     _, p = chang_chang("2.9e-8 MPa^-3")
-    assert p == pytest.approx([XT, YT, SC, SN, SBC, SCA, G12, 2.9e-26, 0.0, 0.0], rel=1e-12)  # no X_c, Y_c: 0
+    # no X_c, Y_c: 0; the fibre mode's shear weight beta: 1 unless the deck sets it
+    assert p == pytest.approx([XT, YT, SC, SN, SBC, SCA, G12, 2.9e-26, 0.0, 0.0, 1.0], rel=1e-12)
+
+
+def test_chang_chang_fibre_tension_without_its_shear_term():
+    """beta = 0 (fibre_shear_weight, MAT_054's BETA): fibre tension is (s_aa / X_t)^2
+    alone, while matrix tension keeps its shear term."""
+    for compile_ in (chang_chang, chang_chang_compression):
+        kernel, p = compile_()
+        p = p.copy()
+        p[-1] = 0.0
+        assert kernel(cc_row([1, 0, 0], aa=0.9 * XT, ab=0.9 * SC), p) == pytest.approx(0.81, rel=1e-12)
+        assert kernel(cc_row([0, 1, 0], bb=0.5 * YT, ab=0.5 * SC), p) == pytest.approx(0.5, rel=1e-12)
+
+
+@pytest.mark.parametrize("angle", [45.0, 90.0])
+def test_a_bond_along_the_fibres_is_on_neither_side_of_a_matrix_crack(angle):
+    """The bond's direction in a ply's axes as the core computes it from cos and sin of
+    the ply angle: along the fibres it reads 6e-17 (90) or 9e-17 (45) across them, and
+    a matrix crack, whose plane holds the fibres, must not cut it."""
+    from sphdmg.core.damage import material_direction
+
+    kernel, p = chang_chang_compression()
+    t = np.radians(angle)
+    axes = np.array([[[np.cos(t), np.sin(t), 0.0], [-np.sin(t), np.cos(t), 0.0], [0.0, 0.0, 1.0]]])
+    axes = np.concatenate([axes, axes])
+    # the lattice neighbour along the fibres: (0, 1, 0) at 90, (1, 1, 0) at 45
+    X = np.array([[0.0, 0.0, 0.0], [1.0 if angle == 45.0 else 0.0, 1.0, 0.0]])
+    along = material_direction(X, axes, 0, 1)
+    assert along[0] == pytest.approx(1.0) and 0.0 < abs(along[1]) < 1e-15
+    q = cc_row([1.0, 0.0, 0.0], bb=2 * YT)
+    for bond in (along, [-c for c in along]):  # the bond and its reverse: one reads a positive crumb across
+        q[Q.DIRECTION:Q.DIRECTION + 3] = bond
+        assert kernel(q, p) == 0.0
+    q[Q.DIRECTION:Q.DIRECTION + 3] = [along[0], 1e-3, 0.0]  # a bond that does cross it
+    assert kernel(q, p) == pytest.approx(4.0, rel=1e-12)
 
 
 def test_chang_chang_fibre_tension_with_shear():
@@ -309,7 +344,7 @@ def test_chang_chang_without_compression_strengths_is_the_tension_kernel():
     assert chang_chang()[0] is chang_chang_index
     assert chang_chang_compression()[0] is not chang_chang_index
     _, p = chang_chang_compression()
-    assert p[8:] == pytest.approx([XC, YC], rel=1e-12)
+    assert p[8:10] == pytest.approx([XC, YC], rel=1e-12)
 
 
 def test_chang_chang_fibre_compression():
