@@ -137,8 +137,8 @@ EXAMPLE_DECK = json.loads((EXAMPLES / "sphere_laminate_impact.json").read_text()
 
 @pytest.mark.slow
 def test_the_shipped_sphere_impact_keeps_energy_and_momentum_and_no_particle_runs_away(shipped):
-    """Measured over the 100 us: energy balance within 0.96 %, momentum balance to
-    1e-15, no particle past 3x the impact speed (the fastest 392 m/s)."""
+    """Measured over the 100 us: energy balance within 0.84 %, momentum balance to
+    1e-15, no particle past 3x the impact speed (the fastest 391 m/s)."""
     worst = shipped["worst"]
     assert worst["energy"] < 0.03, worst
     assert worst["momentum"] < 0.005, worst
@@ -147,7 +147,7 @@ def test_the_shipped_sphere_impact_keeps_energy_and_momentum_and_no_particle_run
 
 @pytest.mark.slow
 def test_the_back_face_is_damaged_over_a_larger_area_than_the_front(shipped):
-    """Measured: 1853 against 442 mm^2."""
+    """Measured: 1767 against 475 mm^2."""
     assert shipped["back"] > shipped["front"], shipped
 
 
