@@ -67,7 +67,7 @@ def test_the_recorded_force_integrates_to_the_momentum_the_ball_lost():
     assert impulse == pytest.approx(mass * (velocity[-1] - velocity[0]), rel=1e-9)
 
 
-def test_a_body_gauge_of_no_body_names_its_field(tmp_path):
+def test_a_body_gauge_of_no_body_names_its_field(tmp_path, capsys):
     from sphdmg import cli
 
     d = bouncing_ball()
@@ -76,3 +76,5 @@ def test_a_body_gauge_of_no_body_names_its_field(tmp_path):
     path = tmp_path / "deck.json"
     path.write_text(json.dumps(d))
     assert cli.main(["validate", str(path)]) == 2
+    assert capsys.readouterr().err == (f"invalid deck {path}:\n"
+                                       "  gauges.ball.body: unknown body 'sphere'; defined: plate, ball\n")

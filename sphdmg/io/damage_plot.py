@@ -22,6 +22,7 @@ import numpy as np
 
 from ..analysis.laminate_impact import interface_delamination
 from ..deck.stacking import expand
+from ..deck.units import to_si
 from .plot import PlotError, _read, _time_unit, save_figure
 
 COLUMNS = 4
@@ -96,7 +97,7 @@ def _body_panels(data: dict, b: int) -> list:
     rows = np.flatnonzero(data["body"] == b)
     X = data["X"][rows]
     front_is_top = _front_is_top(data, b)
-    spacing = float(_spacing(body))
+    spacing = to_si(body["spacing"], "length")
     view = _view(X, data["damage"][rows] > 0.0, spacing)
     panels = []
     geometry = body["geometry"]
@@ -119,12 +120,6 @@ def _body_panels(data: dict, b: int) -> list:
             panels.append(_damage_map(data, layer, f"{name}: {label} face, mean damage", view))
     panels.append(_fragment_map(data, rows, f"{name}: fragments", view))
     return panels
-
-
-def _spacing(body: dict) -> float:
-    from ..deck.units import to_si
-
-    return to_si(body["spacing"], "length")
 
 
 def _front_is_top(data: dict, b: int) -> bool:
