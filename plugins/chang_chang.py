@@ -27,8 +27,10 @@ Fibre compression is the maximum-stress form those models use (Chang & Chang's
 laminate analysis left fibre compression out).
 
 A mode at >= 1 makes damaging only the bonds of i on one side of the crack plane it
-opens or crushes: direction . n > IN_PLANE (0, but for the round-off of the axes) with
-n = a for both fibre modes, b for both matrix modes, c for delamination. Under compression nothing opens, and a kink band (fibre
+opens or crushes: direction . n > 0 with n = a for both fibre modes, b for both matrix
+modes, c for delamination (a bond in the plane is on neither side: the core makes its
+component 0 whatever the round-off of the axes, core.damage.IN_PLANE). Under
+compression nothing opens, and a kink band (fibre
 compression) or a crushed matrix plane separates the two sides all the same; the
 plane's normal is the axis of the stress that fails it, and one side, as for the
 tension modes, gives each bond across the plane one owner, so a layer of particles at
@@ -69,12 +71,6 @@ class ChangChang(Config):
 
 XT, YT, SC, SN, SBC, SCA, GAB, ALPHA, XC, YC, BETA = range(11)
 
-# A bond lies on the side of a crack plane that its mode cuts when its direction's
-# component along the plane's normal is above this, not above 0: a bond in the plane
-# crosses no crack, and round-off puts such bonds on either side (a 90 degree ply's
-# axes hold cos 90 = 6e-17, so a bond along its fibres read 6e-17 across them, and its
-# matrix cracks cut half its fibre bonds).
-IN_PLANE = 1e-9
 
 MODES = ("fibre_tension", "fibre_compression", "matrix_tension", "matrix_compression", "delamination")
 FIBRE_TENSION, FIBRE_COMPRESSION, MATRIX_TENSION, MATRIX_COMPRESSION, DELAMINATION = range(1, len(MODES) + 1)
@@ -88,11 +84,11 @@ def chang_chang_index(q, params):
     a34 = 0.75 * params[ALPHA]
     shear = (s_ab * s_ab / g2 + a34 * s_ab**4) / (params[SC] ** 2 / g2 + a34 * params[SC] ** 4)
     index = 0.0
-    if s_aa > 0.0 and q[Q.DIRECTION] > IN_PLANE:
+    if s_aa > 0.0 and q[Q.DIRECTION] > 0.0:
         index = max(index, (s_aa / params[XT]) ** 2 + params[BETA] * shear)
-    if s_bb > 0.0 and q[Q.DIRECTION + 1] > IN_PLANE:
+    if s_bb > 0.0 and q[Q.DIRECTION + 1] > 0.0:
         index = max(index, (s_bb / params[YT]) ** 2 + shear)
-    if s_cc > 0.0 and q[Q.DIRECTION + 2] > IN_PLANE:
+    if s_cc > 0.0 and q[Q.DIRECTION + 2] > 0.0:
         index = max(index, (s_cc / params[SN]) ** 2 + (s_bc / params[SBC]) ** 2 + (s_ca / params[SCA]) ** 2)
     return index
 
@@ -101,8 +97,8 @@ def chang_chang_index(q, params):
 def _mode_indices(q, params):
     """The index of each mode in MODES order, 0 where the mode is off, does not select
     the bond, or its stress has the other sign."""
-    return _indices_selecting(q, params, q[Q.DIRECTION] > IN_PLANE, q[Q.DIRECTION + 1] > IN_PLANE,
-                              q[Q.DIRECTION + 2] > IN_PLANE)
+    return _indices_selecting(q, params, q[Q.DIRECTION] > 0.0, q[Q.DIRECTION + 1] > 0.0,
+                              q[Q.DIRECTION + 2] > 0.0)
 
 
 @jit(inline=True)

@@ -245,9 +245,10 @@ def test_chang_chang_fibre_tension_without_its_shear_term():
 
 @pytest.mark.parametrize("angle", [45.0, 90.0])
 def test_a_bond_along_the_fibres_is_on_neither_side_of_a_matrix_crack(angle):
-    """The bond's direction in a ply's axes as the core computes it from cos and sin of
-    the ply angle: along the fibres it reads 6e-17 (90) or 9e-17 (45) across them, and
-    a matrix crack, whose plane holds the fibres, must not cut it."""
+    """A ply's axes from cos and sin of its angle: a bond along the fibres reads 6e-17
+    (90) or 9e-17 (45) across them when rotated into them, and a matrix crack, whose
+    plane holds the fibres, must not cut it either way round. The core's
+    material_direction makes that crumb 0 (core.damage.IN_PLANE)."""
     from sphdmg.core.damage import material_direction
 
     kernel, p = chang_chang_compression()
@@ -256,13 +257,15 @@ def test_a_bond_along_the_fibres_is_on_neither_side_of_a_matrix_crack(angle):
     axes = np.concatenate([axes, axes])
     # the lattice neighbour along the fibres: (0, 1, 0) at 90, (1, 1, 0) at 45
     X = np.array([[0.0, 0.0, 0.0], [1.0 if angle == 45.0 else 0.0, 1.0, 0.0]])
-    along = material_direction(X, axes, 0, 1)
-    assert along[0] == pytest.approx(1.0) and 0.0 < abs(along[1]) < 1e-15
+    d = (X[1] - X[0]) / np.linalg.norm(X[1] - X[0])
+    assert 0.0 < abs((axes[0] @ d)[1]) < 1e-15  # the crumb the rotation leaves
     q = cc_row([1.0, 0.0, 0.0], bb=2 * YT)
-    for bond in (along, [-c for c in along]):  # the bond and its reverse: one reads a positive crumb across
-        q[Q.DIRECTION:Q.DIRECTION + 3] = bond
+    for i, j in ((0, 1), (1, 0)):  # the bond and its reverse: one of them read a positive crumb across
+        along = material_direction(X, axes, i, j)
+        assert along[1] == 0.0 and abs(along[0]) == pytest.approx(1.0)
+        q[Q.DIRECTION:Q.DIRECTION + 3] = along
         assert kernel(q, p) == 0.0
-    q[Q.DIRECTION:Q.DIRECTION + 3] = [along[0], 1e-3, 0.0]  # a bond that does cross it
+    q[Q.DIRECTION:Q.DIRECTION + 3] = [1.0, 1e-3, 0.0]  # a bond that does cross it
     assert kernel(q, p) == pytest.approx(4.0, rel=1e-12)
 
 

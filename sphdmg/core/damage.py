@@ -185,12 +185,27 @@ def stretch(x, X, i, j):
 
 @jit(inline=True)
 def material_direction(X, axes, i, j):
-    """The reference bond direction in i's material axes."""
+    """The reference bond direction in i's material axes, a component within
+    IN_PLANE of 0 made 0."""
     d0, d1, d2 = X[j, 0] - X[i, 0], X[j, 1] - X[i, 1], X[j, 2] - X[i, 2]
     r0 = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
     R = axes[i]
-    return ((R[0, 0] * d0 + R[0, 1] * d1 + R[0, 2] * d2) / r0, (R[1, 0] * d0 + R[1, 1] * d1 + R[1, 2] * d2) / r0,
-            (R[2, 0] * d0 + R[2, 1] * d1 + R[2, 2] * d2) / r0)
+    return (_in_plane_is_zero((R[0, 0] * d0 + R[0, 1] * d1 + R[0, 2] * d2) / r0),
+            _in_plane_is_zero((R[1, 0] * d0 + R[1, 1] * d1 + R[1, 2] * d2) / r0),
+            _in_plane_is_zero((R[2, 0] * d0 + R[2, 1] * d1 + R[2, 2] * d2) / r0))
+
+
+# A bond's direction component along a material axis below this is 0: the bond lies in
+# the plane normal to that axis. The axes come from cos and sin of a ply's angle, and
+# cos 90 = 6e-17, so a bond along a 90 degree ply's fibres read 6e-17 across them (9e-17
+# at 45), and a law that cuts the bonds on one side of a plane (Chang-Chang's modes)
+# cut half the bonds lying in it.
+IN_PLANE = 1e-9
+
+
+@jit(inline=True)
+def _in_plane_is_zero(component):
+    return 0.0 if abs(component) < IN_PLANE else component
 
 
 @jit(inline=True)
