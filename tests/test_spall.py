@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from conftest import deck_from, example, flyer_plate_pair
-from sphdmg.analysis.spall import first_cut
+from sphdmg.analysis.spall import first_cut, first_layers_reaching
 from sphdmg.io.recorder import broken_bonds, broken_pairs
 from sphdmg.solver import Simulation, run
 
@@ -106,6 +106,22 @@ def test_3d_column_spalls_when_the_1d_model_does(spacing):
     assert found["3D"][0] / found["1D"][0] - 1 == pytest.approx(0, abs=0.03)
 
 
+def test_the_bar_is_cut_where_its_undamaged_tension_first_reaches_the_spall_strength():
+    """Cochran-Banner starts at the spall strength and grows only while loaded, so the
+    1D bar's first cut lies where the same bar without damage first reaches 1.2 GPa,
+    to one spacing. Measured at 100 um: layers 4.55 and 4.65 mm at 2.946 us, cut 4.60 mm
+    at 3.069 us (docs/decisions.md, Damage: *The bar and the column differ before any
+    bond fails*)."""
+    spacing = 1e-4
+    one, _ = flyer_plate_pair(spacing)
+    cut = first_cut(Simulation(deck_from(one)), "target", until=4e-6)
+    del one["bodies"]["target"]["damage"]
+    reached = first_layers_reaching(Simulation(deck_from(one)), "target", 1.2e9, until=4e-6)
+    assert cut is not None and reached is not None
+    assert reached[0] < cut[0]
+    assert abs(cut[1].mean() - reached[1].mean()) <= spacing + 1e-9, (cut, reached)
+
+
 @pytest.mark.xfail(strict=True, reason=(
     "issue 17: since the two mirror images of a pair across a symmetry plane share their damage, the column "
     "cuts 4.90 mm against the bar's 4.60 mm at 100 um (3 spacings) and 4.50 against 4.575 mm at 50 um (1.5)"))
@@ -120,7 +136,9 @@ def test_3d_column_cuts_where_the_1d_model_does(spacing, spacings_apart):
     the first failure. With the images sharing their damage (the model the planes
     stand for) the column cuts 1.5 and 3 spacings from the bar; the cut is touchy in
     3D where it is not in 1D (docs/decisions.md, Damage: *Mirror images share their
-    damage*, and the load-share problem of issue 17)."""
+    damage*, and the load-share problem of issue 17). Without damage the two already
+    differ: the column's tension first reaches 1.2 GPa 2 spacings (100 um) and 5 (50 um)
+    deeper than the bar's (*The bar and the column differ before any bond fails*)."""
     found = _first_failure_and_cut(spacing)
     assert abs(found["3D"][1] - found["1D"][1]) <= spacings_apart * spacing + 1e-9, found
 

@@ -40,3 +40,22 @@ def first_cut(sim, body: str, until: float) -> tuple[float, np.ndarray] | None:
         return None
     time, planes = sim.first_cuts[body]
     return time, np.asarray(planes)
+
+
+def first_layers_reaching(sim, body: str, stress: float, until: float) -> tuple[float, np.ndarray] | None:
+    """Step `sim` until the mean axial stress (along the scene's last axis) of a particle
+    layer of `body` first reaches `stress`, or until time `until`. Returns the time and
+    the reference positions of every layer that reached it in that step, or None.
+    Run on a deck without damage laws, it says where the undamaged wave field first
+    asks a spall strength `stress` to fail (docs/decisions.md, Damage: *The bar and the
+    column differ before any bond fails*)."""
+    scene, axis = sim.scene, sim.scene.dim - 1
+    members = np.flatnonzero(scene.body[: scene.n] == scene.body_names.index(body))
+    layers, layer_of = np.unique(np.round(scene.X[members, axis], 12), return_inverse=True)
+    size = np.bincount(layer_of)
+    while sim.time < until:
+        sim.step(sim.stable_dt())
+        mean = np.bincount(layer_of, sim.state.sigma[members, axis, axis]) / size
+        if (mean >= stress).any():
+            return sim.time, layers[mean >= stress]
+    return None
