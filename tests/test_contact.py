@@ -1,6 +1,6 @@
 """The contact pair list (core.contact) is searched again only when a particle has
-moved half its skin or a bond has failed; in between it must give the forces a
-fresh search gives, to the bit."""
+moved half its skin, and the pairs of bonds that fail are merged into it; in between
+it must give the forces a fresh search gives, to the bit."""
 
 import numpy as np
 import pytest
@@ -26,12 +26,12 @@ def test_the_kept_pair_list_gives_the_forces_of_a_fresh_search(cracking):
         deck.bodies["block"].damage = None
     sim = Simulation(deck)
     s = sim.scene
-    searches, touched = 0, 0
-    kept = sim.contact.pairs
+    changes, touched = 0, 0
+    kept, searched_before = sim.contact.pairs, sim.contact.searches
     for _ in range(120):
         sim.step(sim.stable_dt())
         if sim.contact.pairs is not kept:
-            searches += 1
+            changes += 1
             kept = sim.contact.pairs
         fresh = contact_pairs(sim.backend.scan_pairs, sim.state.x, s.body, s.contact_candidates, s.n, s.dim, s.contact_allowed, s.contact_distance,
                               0.0, s.offsets, s.neighbours, sim.state.damage, sim.state.contact_rest)
@@ -42,8 +42,11 @@ def test_the_kept_pair_list_gives_the_forces_of_a_fresh_search(cracking):
             assert np.array_equal(got_term, expected_term)
         touched = max(touched, int(expected[2].sum()))
     assert touched > 0, "the slab must press the block"
-    assert (sim.state.damage >= 1.0).any() == cracking, "bonds must fail, which searches again"
-    assert 1 < searches < 100, f"{searches} searches in 120 steps: the list must be kept, and renewed"
+    searches = sim.contact.searches - searched_before
+    merges = changes - searches
+    assert (sim.state.damage >= 1.0).any() == cracking, "bonds must fail"
+    assert 1 < searches < 60, f"{searches} searches in 120 steps: the list must be kept, and renewed"
+    assert (merges > 0) == cracking, f"{merges} lists with failed bonds merged in"
 
 
 @pytest.mark.validation  # a Simulation's kernels

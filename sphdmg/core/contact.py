@@ -87,7 +87,7 @@ def record_rest_lengths(n, offsets, neighbours, x, failed, rest_length):
 
 
 # The pair list keeps every pair within the contact distance plus this fraction of the
-# largest one, and serves until a candidate has moved half of it or a bond has failed:
+# largest one, and serves until a candidate has moved half of it (failed bonds are merged in):
 # at 300 m/s and CFL 0.3 a particle crosses 0.017 spacings a step, so the search,
 # which cost more than the forces themselves, runs every ~15 steps instead of every
 # step (3 searches in the first 60 steps of the bench scene).
@@ -141,6 +141,76 @@ def scan_pairs(x, body, candidates, n_real, dim, allowed, reach, distance, lo, c
             _sort_row(pairs, pair_distance, pair_offsets[q], at)
         else:
             counts[q] = at
+
+
+@jit(parallel=True)
+def count_failed_pairs(x, body, candidate_row, n_real, allowed, reach, offsets, neighbours, failed, pair_offsets,
+                       pairs, counts):
+    """counts[q] = how many of the bonds of real candidate i (row q) marked in `failed`
+    join its pair row: the other end a candidate its body may touch, within `reach`, and
+    not in the row already."""
+    for i in prange(n_real):
+        q = candidate_row[i]
+        if q < 0:
+            continue
+        bi = body[i]
+        found = 0
+        for k in range(offsets[i], offsets[i + 1]):
+            if failed[k] and _joins(x, body, candidate_row, allowed, reach, pair_offsets, pairs, i, bi, q,
+                                    neighbours[k]):
+                found += 1
+        counts[q] = found
+
+
+@jit
+def _joins(x, body, candidate_row, allowed, reach, pair_offsets, pairs, i, bi, q, j):
+    bj = body[j]
+    if candidate_row[j] < 0 or not allowed[bi, bj]:
+        return False
+    d0, d1, d2 = x[j, 0] - x[i, 0], x[j, 1] - x[i, 1], x[j, 2] - x[i, 2]
+    if d0 * d0 + d1 * d1 + d2 * d2 >= reach[bi, bj] * reach[bi, bj]:
+        return False
+    lo, hi = pair_offsets[q], pair_offsets[q + 1]
+    while lo < hi:  # the row is sorted
+        mid = (lo + hi) // 2
+        if pairs[mid] < j:
+            lo = mid + 1
+        else:
+            hi = mid
+    return not (lo < pair_offsets[q + 1] and pairs[lo] == j)
+
+
+@jit(parallel=True)
+def merge_failed_pairs(x, body, candidate_row, n_real, allowed, reach, distance, offsets, neighbours, failed,
+                       rest_length, pair_offsets, pairs, pair_distance, new_offsets, new_pairs, new_distance):
+    """Writes each row of the pair list with the pairs `count_failed_pairs` counted merged
+    in, in neighbour order as `scan_pairs` leaves a row; a failed bond presses from its
+    rest length when that is shorter than its bodies' contact distance."""
+    for i in prange(n_real):
+        q = candidate_row[i]
+        if q < 0:
+            continue
+        bi = body[i]
+        old, old_end = pair_offsets[q], pair_offsets[q + 1]
+        at = new_offsets[q]
+        for k in range(offsets[i], offsets[i + 1]):  # a bond row is sorted by neighbour too
+            j = neighbours[k]
+            if not (failed[k] and _joins(x, body, candidate_row, allowed, reach, pair_offsets, pairs, i, bi, q, j)):
+                continue
+            while old < old_end and pairs[old] < j:
+                new_pairs[at] = pairs[old]
+                new_distance[at] = pair_distance[old]
+                old += 1
+                at += 1
+            new_pairs[at] = j
+            bj = body[j]
+            new_distance[at] = min(distance[bi, bj], np.float64(rest_length[k])) if bi == bj else distance[bi, bj]
+            at += 1
+        while old < old_end:
+            new_pairs[at] = pairs[old]
+            new_distance[at] = pair_distance[old]
+            old += 1
+            at += 1
 
 
 @jit

@@ -33,6 +33,8 @@ STEP_KERNELS = {
     "impose_velocity": boundaries.impose_velocity,
     "scan_pairs": contact.scan_pairs,
     "largest_move": contact.largest_move,
+    "count_failed_pairs": contact.count_failed_pairs,
+    "merge_failed_pairs": contact.merge_failed_pairs,
     "contact_forces": contact.contact_forces,
     "record_rest_lengths": contact.record_rest_lengths,
     "surface_positions": contact.surface_positions,

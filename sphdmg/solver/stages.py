@@ -131,16 +131,20 @@ class Contact:
     contact_energy, touching), or between their surface points where a contact entry
     asks for them (docs/architecture.md §3.9). The pair list is a Verlet list with a
     skin of half the contact distance, searched again once a candidate has moved half
-    the skin or the bond set has changed."""
+    the skin; the pairs of bonds that fail in between are merged into it."""
 
     def __init__(self, scene, state, backend):
         self.scene, self.state = scene, state
         self.active = len(scene.contact_candidates) > 0
         self.skin = SKIN * float(np.max(scene.contact_distance)) if self.active else 0.0
         self.pairs: tuple[np.ndarray, np.ndarray] | None = None  # searched again when None
+        self.searches = 0
         self.anchor = np.zeros((len(scene.contact_candidates), 3))  # where the candidates were then
         self._scan_pairs, self._largest_move = backend.scan_pairs, backend.largest_move
         self._contact_forces = backend.contact_forces
+        self._count_failed, self._merge_failed = backend.count_failed_pairs, backend.merge_failed_pairs
+        self.candidate_row = np.full(scene.n_total, -1, np.int64)
+        self.candidate_row[scene.contact_candidates] = np.arange(len(scene.contact_candidates))
         # bodies touching by their surface points (setup.surface): where those points are, and
         # the force on each, which the layers then take
         self.surface = scene.surface
@@ -154,6 +158,32 @@ class Contact:
     def invalidate(self):
         self.pairs = None
 
+    def add_failed_bonds(self, failed: np.ndarray, rest_length: np.ndarray):
+        """Merge the pairs of the bonds marked in `failed` into the list: their ends may
+        touch now. Within the contact distance plus the skin, as a search would take
+        them, and in each row in neighbour order, as a search leaves it, so the forces
+        are summed in the same order either way. A pair farther apart cannot close the
+        skin before the next search. In the sphere scene bonds fail in most steps, and
+        searching the whole list again each time made contact the largest stage."""
+        if self.pairs is None or not self.active:
+            return
+        s, st = self.scene, self.state
+        pair_offsets, pairs, pair_distance = self.pairs
+        reach = np.where(s.contact_allowed, s.contact_distance + self.skin, 0.0)
+        counts = np.zeros(len(s.contact_candidates), np.int64)
+        self._count_failed(st.x, s.body, self.candidate_row, s.n, s.contact_allowed, reach, s.offsets, s.neighbours,
+                           failed, pair_offsets, pairs, counts)
+        if not counts.any():
+            return
+        new_offsets = pair_offsets.copy()
+        new_offsets[1:] += np.cumsum(counts)
+        new_pairs = np.empty(new_offsets[-1], pairs.dtype)
+        new_distance = np.empty(new_offsets[-1], pair_distance.dtype)
+        self._merge_failed(st.x, s.body, self.candidate_row, s.n, s.contact_allowed, reach, s.contact_distance,
+                           s.offsets, s.neighbours, failed, rest_length, pair_offsets, pairs, pair_distance,
+                           new_offsets, new_pairs, new_distance)
+        self.pairs = (new_offsets, new_pairs, new_distance)
+
     def run(self):
         s, st = self.scene, self.state
         candidates = s.contact_candidates
@@ -162,6 +192,7 @@ class Contact:
                                        s.contact_distance, self.skin, s.offsets, s.neighbours, st.damage,
                                        st.contact_rest)
             self.anchor[:] = st.x[candidates]
+            self.searches += 1
         u = self.surface
         if u.active:
             self._surface_positions(st.x, u.particle, u.offsets, u.members, u.weights, u.shift, u.ghosts,
@@ -282,10 +313,10 @@ class DamageStage:
         (docs/decisions.md)."""
         s, st = self.scene, self.state
         changed = np.zeros(s.n, np.bool_)
-        self.contact.invalidate()  # the particles of a failed bond may touch now
         while True:
             self._rows_with(s.n, s.offsets, st.failed, changed)
             self._record_rest_lengths(s.n, s.offsets, s.neighbours, st.x, st.failed, st.contact_rest)
+            self.contact.add_failed_bonds(st.failed, st.contact_rest)  # their ends may touch now
             self.cuts.record(st.failed, self._now)
             st.failed[:] = False
             supported_before = st.supported.copy()
