@@ -82,20 +82,23 @@ def test_grips_that_overwrite_the_initial_velocity_book_no_work_for_it():
     assert abs(r.summary["energy_drift"]) <= 5e-3
 
 
-def _snapping_bar(cfl: float) -> dict:
+def _snapping_bar(cfl: float, dimension: int = 1) -> dict:
     """A glass bar pulled apart from rest by a linear velocity field (+-5 m/s at its
     ends): the tension peaks at its middle, which breaks there (maximum stress, a weak
-    particle) and the pieces fly apart ringing."""
+    particle) and the pieces fly apart ringing. In 2D and 3D it is 4 particles across."""
+    spacing, across = 2.5e-4, [1e-3] * (dimension - 1)
     return deck_from({
-        "title": "a pulled bar snaps", "dimension": 1, "time": {"end": "8 us", "cfl": cfl},
+        "title": "a pulled bar snaps", "dimension": dimension, "time": {"end": "8 us", "cfl": cfl},
         "materials": {"glass": {"model": "linear_elastic", "density": 2500, "youngs_modulus": "70 GPa",
                                 "poisson_ratio": 0.0}},
         "bodies": {"bar": {
-            "material": "glass", "spacing": 2.5e-4, "geometry": {"type": "box", "min": [0], "max": [0.01]},
+            "material": "glass", "spacing": spacing,
+            "geometry": {"type": "box", "min": [0.0] * dimension, "max": [0.01, *across]},
             "velocity": {"type": "linear", "axis": 0, "from": -5.0, "to": 5.0},
             "damage": {"initiation": {"law": "max_stress", "strength": "60 MPa", "measure": "principal"},
                        "growth": {"law": "immediate"}, "visibility": {"rule": "neighbour_shadow", "mode": 3},
-                       "weak_spots": [{"region": {"min": [0.0048], "max": [0.005]}, "factor": 0.9}]}}},
+                       "weak_spots": [{"region": {"min": [0.0048] + [-1.0] * (dimension - 1),
+                                                  "max": [0.005] + [1.0] * (dimension - 1)}, "factor": 0.9}]}}},
     })
 
 
@@ -115,3 +118,21 @@ def test_the_strain_energy_failed_bonds_take_is_booked_as_fracture():
         excursion[cfl] = np.abs(balance / balance[0] - 1).max()
     assert excursion[0.3] < 0.01, excursion
     assert excursion[0.15] < 0.6 * excursion[0.3], excursion
+
+
+@pytest.mark.parametrize("dimension", [2, 3])
+def test_the_fracture_of_a_cascade_is_booked_whole(dimension):
+    """In 2D and 3D the bar breaks hundreds of bonds, and particles that lose their
+    support leave their other bonds, which can take others' support in turn: the
+    bond set changes in several passes within one step. Each pass's rows must be
+    booked. Only the last pass's were, and the balance was 6.7 / 6.0 % off in 2D and
+    5.4 / 9.6 % in 3D at CFL 0.3 / 0.15; measured now 0.53 / 0.52 % and 0.23 / 0.60 %,
+    the fracture term 26-44 % of the energy (docs/decisions.md, Damage: *Fracture
+    energy*)."""
+    for cfl in (0.3, 0.15):
+        r = run(_snapping_bar(cfl, dimension), write=False, progress=False)
+        e = r.energy
+        balance = e["total"] - e["boundary_work"]
+        assert r.summary["broken_bonds"] > 100
+        assert e["fracture"][-1] > 0.2 * balance[0]
+        assert np.abs(balance / balance[0] - 1).max() < 0.01, (cfl, np.abs(balance / balance[0] - 1).max())

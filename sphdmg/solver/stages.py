@@ -312,15 +312,17 @@ class DamageStage:
         and the rubble of the 3D flyer-plate column gained energy until the run blew up
         (docs/decisions.md)."""
         s, st = self.scene, self.state
-        changed = np.zeros(s.n, np.bool_)
+        changed = np.zeros(s.n, np.bool_)  # every row whose bond set changed in this stage
+        changed_now = np.zeros(s.n, np.bool_)  # those of one pass of the cascade
         while True:
-            self._rows_with(s.n, s.offsets, st.failed, changed)
+            self._rows_with(s.n, s.offsets, st.failed, changed_now)
+            changed |= changed_now
             self._record_rest_lengths(s.n, s.offsets, s.neighbours, st.x, st.failed, st.contact_rest)
             self.contact.add_failed_bonds(st.failed, st.contact_rest)  # their ends may touch now
             self.cuts.record(st.failed, self._now)
             st.failed[:] = False
             supported_before = st.supported.copy()
-            self.correction.run(changed)
+            self.correction.run(changed_now)
             lost = supported_before & ~st.supported
             if not lost.any() or not self._detach(s.n, s.offsets, s.neighbours, lost, st.damage, st.failed):
                 break
