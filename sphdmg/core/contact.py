@@ -75,10 +75,11 @@ def _bond_to(i, j, offsets, neighbours):
 
 
 @jit(parallel=True)
-def record_rest_lengths(n, offsets, neighbours, x, failed, rest_length):
+def record_rest_lengths(rows, offsets, neighbours, x, failed, rest_length):
     """rest_length[k] = the distance of the ends of bond k, for the bonds that have just
-    failed (`failed`); both copies of a pair fail together, so both get it."""
-    for i in prange(n):
+    failed (`failed`, in `rows`); both copies of a pair fail together, so both get it."""
+    for r in prange(len(rows)):
+        i = rows[r]
         for k in range(offsets[i], offsets[i + 1]):
             if failed[k]:
                 j = neighbours[k]
@@ -144,12 +145,13 @@ def scan_pairs(x, body, candidates, n_real, dim, allowed, reach, distance, lo, c
 
 
 @jit(parallel=True)
-def count_failed_pairs(x, body, candidate_row, n_real, allowed, reach, offsets, neighbours, failed, pair_offsets,
+def count_failed_pairs(rows, x, body, candidate_row, allowed, reach, offsets, neighbours, failed, pair_offsets,
                        pairs, counts):
     """counts[q] = how many of the bonds of real candidate i (row q) marked in `failed`
     join its pair row: the other end a candidate its body may touch, within `reach`, and
-    not in the row already."""
-    for i in prange(n_real):
+    not in the row already. Only `rows`, the particles with a failed bond, are looked at."""
+    for r in prange(len(rows)):
+        i = rows[r]
         q = candidate_row[i]
         if q < 0:
             continue
@@ -181,18 +183,21 @@ def _joins(x, body, candidate_row, allowed, reach, pair_offsets, pairs, i, bi, q
 
 
 @jit(parallel=True)
-def merge_failed_pairs(x, body, candidate_row, n_real, allowed, reach, distance, offsets, neighbours, failed,
-                       rest_length, pair_offsets, pairs, pair_distance, new_offsets, new_pairs, new_distance):
+def merge_failed_pairs(x, body, candidates, candidate_row, allowed, reach, distance, offsets, neighbours, failed,
+                       rest_length, pair_offsets, pairs, pair_distance, counts, new_offsets, new_pairs, new_distance):
     """Writes each row of the pair list with the pairs `count_failed_pairs` counted merged
     in, in neighbour order as `scan_pairs` leaves a row; a failed bond presses from its
     rest length when that is shorter than its bodies' contact distance."""
-    for i in prange(n_real):
-        q = candidate_row[i]
-        if q < 0:
-            continue
-        bi = body[i]
+    for q in prange(len(candidates)):
         old, old_end = pair_offsets[q], pair_offsets[q + 1]
         at = new_offsets[q]
+        if counts[q] == 0:
+            for p in range(old, old_end):
+                new_pairs[at + p - old] = pairs[p]
+                new_distance[at + p - old] = pair_distance[p]
+            continue
+        i = candidates[q]
+        bi = body[i]
         for k in range(offsets[i], offsets[i + 1]):  # a bond row is sorted by neighbour too
             j = neighbours[k]
             if not (failed[k] and _joins(x, body, candidate_row, allowed, reach, pair_offsets, pairs, i, bi, q, j)):

@@ -158,8 +158,8 @@ class Contact:
     def invalidate(self):
         self.pairs = None
 
-    def add_failed_bonds(self, failed: np.ndarray, rest_length: np.ndarray):
-        """Merge the pairs of the bonds marked in `failed` into the list: their ends may
+    def add_failed_bonds(self, rows: np.ndarray, failed: np.ndarray, rest_length: np.ndarray):
+        """Merge the pairs of the bonds marked in `failed` (in `rows`) into the list: their ends may
         touch now. Within the contact distance plus the skin, as a search would take
         them, and in each row in neighbour order, as a search leaves it, so the forces
         are summed in the same order either way. A pair farther apart cannot close the
@@ -171,7 +171,7 @@ class Contact:
         pair_offsets, pairs, pair_distance = self.pairs
         reach = np.where(s.contact_allowed, s.contact_distance + self.skin, 0.0)
         counts = np.zeros(len(s.contact_candidates), np.int64)
-        self._count_failed(st.x, s.body, self.candidate_row, s.n, s.contact_allowed, reach, s.offsets, s.neighbours,
+        self._count_failed(rows, st.x, s.body, self.candidate_row, s.contact_allowed, reach, s.offsets, s.neighbours,
                            failed, pair_offsets, pairs, counts)
         if not counts.any():
             return
@@ -179,9 +179,9 @@ class Contact:
         new_offsets[1:] += np.cumsum(counts)
         new_pairs = np.empty(new_offsets[-1], pairs.dtype)
         new_distance = np.empty(new_offsets[-1], pair_distance.dtype)
-        self._merge_failed(st.x, s.body, self.candidate_row, s.n, s.contact_allowed, reach, s.contact_distance,
-                           s.offsets, s.neighbours, failed, rest_length, pair_offsets, pairs, pair_distance,
-                           new_offsets, new_pairs, new_distance)
+        self._merge_failed(st.x, s.body, s.contact_candidates, self.candidate_row, s.contact_allowed, reach,
+                           s.contact_distance, s.offsets, s.neighbours, failed, rest_length, pair_offsets, pairs,
+                           pair_distance, counts, new_offsets, new_pairs, new_distance)
         self.pairs = (new_offsets, new_pairs, new_distance)
 
     def run(self):
@@ -317,8 +317,9 @@ class DamageStage:
         while True:
             self._rows_with(s.n, s.offsets, st.failed, changed_now)
             changed |= changed_now
-            self._record_rest_lengths(s.n, s.offsets, s.neighbours, st.x, st.failed, st.contact_rest)
-            self.contact.add_failed_bonds(st.failed, st.contact_rest)  # their ends may touch now
+            rows = np.flatnonzero(changed_now)
+            self._record_rest_lengths(rows, s.offsets, s.neighbours, st.x, st.failed, st.contact_rest)
+            self.contact.add_failed_bonds(rows, st.failed, st.contact_rest)  # their ends may touch now
             self.cuts.record(st.failed, self._now)
             st.failed[:] = False
             supported_before = st.supported.copy()
