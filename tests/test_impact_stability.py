@@ -68,8 +68,9 @@ def impact(deck, impact_speed: float = IMPACT_SPEED, projectile: str = "ball") -
     pytest.param(4, id="coarse"),  # 0.5 mm, [0/90]s
     pytest.param(8, id="issue", marks=pytest.mark.slow)])  # 0.25 mm, [0/90]2s: the example
 def test_the_ball_on_a_cross_ply_plate_does_not_run_away(layers):
-    """Measured (worst over the run): energy balance 0.85 % (coarse) and 1.07 % (the issue's
-    0.25 mm scene), peak speed 239 m/s in the latter. Momentum along the impact axis is kept to
+    """Measured (worst over the run): energy balance 0.036 % (coarse) and 0.06 % (the issue's
+    0.25 mm scene; 0.85 and 1.07 % while a cascade's fracture was booked only in part),
+    peak speed 239 m/s in the latter. Momentum along the impact axis is kept to
     round-off (1e-15) now that the mirror images of a pair across a symmetry plane share
     their damage; before, it drifted by 0.50 % and 0.61 %. Before the contact fix the
     issue's scene stopped at 3.9 us on the energy guard, a plate particle at 1011 m/s."""
@@ -90,8 +91,9 @@ def cube_coarse() -> dict:
 
 
 def test_the_cube_goes_through_the_brittle_plate_without_blowing_up(cube_coarse):
-    """Three particles through the plate. Measured: energy balance 0.96 %, momentum
-    1e-15, peak speed 514 m/s (under 720); the cube leaves at 210 m/s."""
+    """Three particles through the plate. Measured: energy balance 0.15 % (0.96 % while a
+    cascade's fracture was booked only in part), momentum 1e-15, peak speed 514 m/s
+    (under 720); the cube leaves at 210 m/s."""
     _assert_stable(cube_coarse, 30e-6)
     assert -240.0 < cube_coarse["projectile_velocity"] < -150.0, cube_coarse
 
@@ -99,8 +101,9 @@ def test_the_cube_goes_through_the_brittle_plate_without_blowing_up(cube_coarse)
 @pytest.mark.slow
 def test_the_shipped_cube_scene_and_its_residual_velocity(cube_coarse):
     """The example's six particles through the plate: as stable, and the cube's residual
-    velocity within 15 % of the coarse run's. Measured: energy 0.66 %, momentum 6e-15,
-    peak speed 542 m/s; 204.4 against 210.2 m/s (2.8 %)."""
+    velocity within 15 % of the coarse run's. Measured: energy 0.06 % (0.66 % before the
+    cascade's fracture was booked whole), momentum 6e-15, peak speed 542 m/s; 204.4
+    against 210.2 m/s (2.8 %)."""
     shipped = impact(cube_on_brittle_plate(6), 240.0, "cube")
     _assert_stable(shipped, 30e-6)
     assert shipped["projectile_velocity"] == pytest.approx(cube_coarse["projectile_velocity"], rel=0.15)

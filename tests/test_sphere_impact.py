@@ -76,8 +76,9 @@ def run_with_checks(deck):
 
 
 def test_the_coarse_sphere_impact_keeps_energy_and_momentum_and_no_particle_runs_away():
-    """Measured: energy balance within 1.02 %, momentum balance to 1e-14, 0.006 % of the
-    mass past 3x the impact speed; peak contact force 20.8 kN."""
+    """Measured: energy balance within 0.21 % (1.02 % while a cascade's fracture was booked
+    only in part), momentum balance to 1e-14, 0.006 % of the mass past 3x the impact
+    speed; peak contact force 20.8 kN."""
     sim, history, worst = run_with_checks(sphere_on_panel(SPHERE_CI_SIDE, "20 us"))
     assert history["force"].max() > 5e3, "the sphere must strike the panel"
     assert sim.first_failure is not None, "the panel must start to break"

@@ -243,6 +243,7 @@ class DamageStage:
         self._now = 0.0  # the time a failure in update_bond_set happens at
         self._damage_bonds = [backend.build(law.driver.damage_bonds) for law in laws]
         self._visibility_bonds = [backend.build(law.driver.visibility_bonds) for law in laws]
+        self.any_rule = any(law.rule is not None for law in laws)
         b = backend
         self._particle_measures, self._tension_bounds = b.particle_measures, b.tension_bounds
         self._symmetrise, self._rows_with, self._detach = b.symmetrise, b.rows_with, b.detach
@@ -295,11 +296,12 @@ class DamageStage:
         if self.first_failure is None:
             self.first_failure = self._now
         # both ends of a bond must see it fail before the rules run, and see what they broke after
-        self._symmetrise(s.n, s.offsets, s.damage_partner, st.damage, st.failed)
-        for law, visibility_bonds in zip(self.laws, self._visibility_bonds):
-            if law.rule is not None:
-                visibility_bonds(law.first, law.last, law.rule_params, s.X, s.offsets, s.neighbours, st.damage,
-                                 st.failed)
+        if self.any_rule:
+            self._symmetrise(s.n, s.offsets, s.damage_partner, st.damage, st.failed)
+            for law, visibility_bonds in zip(self.laws, self._visibility_bonds):
+                if law.rule is not None:
+                    visibility_bonds(law.first, law.last, law.rule_params, s.X, s.offsets, s.neighbours, st.damage,
+                                     st.failed)
         self._symmetrise(s.n, s.offsets, s.damage_partner, st.damage, st.failed)
         self.update_bond_set()
 
