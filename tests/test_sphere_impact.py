@@ -138,8 +138,9 @@ EXAMPLE_DECK = json.loads((EXAMPLES / "sphere_laminate_impact.json").read_text()
 
 @pytest.mark.slow
 def test_the_shipped_sphere_impact_keeps_energy_and_momentum_and_no_particle_runs_away(shipped):
-    """Measured over the 100 us: energy balance within 0.84 %, momentum balance to
-    1e-15, no particle past 3x the impact speed (the fastest 391 m/s)."""
+    """Measured over the 100 us: energy balance within 0.24 % (0.84 % while a cascade's
+    fracture was booked only in part), momentum balance to 1e-15, no particle past 3x
+    the impact speed (the fastest 391 m/s)."""
     worst = shipped["worst"]
     assert worst["energy"] < 0.03, worst
     assert worst["momentum"] < 0.005, worst
