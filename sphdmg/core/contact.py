@@ -166,6 +166,7 @@ def count_failed_pairs(rows, x, body, candidate_row, allowed, reach, offsets, ne
 
 @jit
 def _joins(x, body, candidate_row, allowed, reach, pair_offsets, pairs, i, bi, q, j):
+    """Whether j, the other end of a failed bond of i (row q), enters i's pair row."""
     bj = body[j]
     if candidate_row[j] < 0 or not allowed[bi, bj]:
         return False
