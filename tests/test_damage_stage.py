@@ -351,3 +351,66 @@ def test_a_checkpoint_of_format_2_without_failure_modes_still_restores(tmp_path)
         f.attrs["format_version"] = 3
     with pytest.raises(ValueError, match="holds no 'bond_mode'"):
         load_checkpoint(read_checkpoint(path), Simulation(deck).state)
+
+
+def _every_bond_shared(partner, damage, failed):
+    """The larger damage and either flag of each pair, computed over every bond."""
+    paired = partner >= 0
+    shared_damage, shared_failed = damage.copy(), failed.copy()
+    shared_damage[paired] = np.maximum(damage[paired], damage[partner[paired]])
+    shared_failed[paired] |= failed[partner[paired]]
+    return shared_damage, shared_failed
+
+
+def _every_row_detached(offsets, neighbours, lost, damage, failed):
+    rows = np.repeat(np.arange(len(offsets) - 1), np.diff(offsets))
+    cut = (damage < 1.0) & (lost[rows] | lost[neighbours])
+    detached_damage, detached_failed = damage.copy(), failed.copy()
+    detached_damage[cut], detached_failed[cut] = 1.0, True
+    return detached_damage, detached_failed, int(cut.sum())
+
+
+@pytest.mark.validation  # three runs through their fractures
+@pytest.mark.parametrize("scene", ["3D flyer-plate column", "ball on a cross-ply plate", "snapping bar 3D"])
+def test_the_stage_visits_only_the_rows_a_failure_can_change(scene):
+    """The stage shares damage between the two bonds of a pair from the rows with a
+    failed or a damaging bond only, and detaches lost particles from their own and
+    their neighbours' rows only: at every call, the same damage and flags, to the bit,
+    as a pass over every bond. The column has Cochran-Banner growth and mirror images
+    across four planes, the ball Chang-Chang (one-sided) and two planes, the bar a
+    cascade of particles losing their support."""
+    from conftest import flyer_plate_pair
+    from test_conservation import _snapping_bar
+    if scene == "3D flyer-plate column":
+        deck, end = deck_from(flyer_plate_pair(1e-4)[1]), 3.6e-6
+    elif scene == "ball on a cross-ply plate":
+        deck, end = deck_from(impact_deck(EXAMPLES, "ball_cross_ply_impact.json", 4)), 6e-6
+    else:
+        deck, end = _snapping_bar(0.3, 3), 4e-6
+    sim = Simulation(deck)
+    s, stage = sim.scene, sim.damage_stage
+    partner = s.damage_partner
+    paired = partner >= 0
+    assert np.array_equal(partner[partner[paired]], np.flatnonzero(paired)), "the partners must pair off"
+    calls = {"share": 0, "detach": 0}
+    share, detach = stage._symmetrise, stage._detach
+
+    def checked_share(rows, offsets, partner, damage, failed):
+        expected = _every_bond_shared(partner, damage, failed)
+        share(rows, offsets, partner, damage, failed)
+        assert np.array_equal(damage, expected[0]) and np.array_equal(failed, expected[1])
+        calls["share"] += 1
+
+    def checked_detach(rows, offsets, neighbours, lost, damage, failed):
+        expected = _every_row_detached(offsets, neighbours, lost, damage, failed)
+        count = detach(rows, offsets, neighbours, lost, damage, failed)
+        assert np.array_equal(damage, expected[0]) and np.array_equal(failed, expected[1]) and count == expected[2]
+        calls["detach"] += 1
+        return count
+
+    stage._symmetrise, stage._detach = checked_share, checked_detach
+    while sim.time < end:
+        sim.step(sim.stable_dt())
+    assert calls["share"] > 0, "bonds must fail"
+    if scene == "snapping bar 3D":
+        assert calls["detach"] > 0, "particles must lose their support"

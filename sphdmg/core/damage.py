@@ -222,19 +222,24 @@ def own_material_stress(axes, sigma, i, q):
 
 
 @jit(parallel=True)
-def symmetrise(n, offsets, partner, damage, failed):
+def symmetrise(rows, offsets, partner, damage, failed):
     """Bond ij and ji end with the larger damage of the two (and both count as failed),
     and so do the two mirror images of a pair across symmetry planes
-    (setup.neighbours.damage_partners)."""
-    for i in prange(n):
+    (setup.neighbours.damage_partners). Each bond of `rows` hands its damage and flag to
+    its partner. That is every pair's larger damage once `rows` holds every row whose
+    damage changed since the pairs were last equal: the rows with a damaging or a failed
+    bond. The partners pair off (`partner[partner[k]] == k`), so no two bonds write one
+    partner, and two threads that hand each other their damage both end at the larger."""
+    for a in prange(len(rows)):
+        i = rows[a]
         for k in range(offsets[i], offsets[i + 1]):
             r = partner[k]
             if r < 0:
                 continue
-            if damage[r] > damage[k]:
-                damage[k] = damage[r]
-            if failed[r]:
-                failed[k] = True
+            if damage[k] > damage[r]:
+                damage[r] = damage[k]
+            if failed[k]:
+                failed[r] = True
 
 
 @jit  # at checkpoints only: a threaded build would cost more to compile than it saves
@@ -260,12 +265,13 @@ def rows_with(n, offsets, flags, out):
 
 
 @jit(parallel=True)
-def detach(n, offsets, neighbours, lost, damage, failed):
-    """Breaks every intact bond with an end in `lost` (particles, ghosts included,
-    that have just lost their support); returns how many. Row i writes only its own
-    bonds, and the two rows of a pair see the same ends, so the pair stays equal."""
+def detach(rows, offsets, neighbours, lost, damage, failed):
+    """Breaks every intact bond of `rows` with an end in `lost` (particles, ghosts
+    included, that have just lost their support); returns how many. Row i writes only
+    its own bonds, and the two rows of a pair see the same ends, so the pair stays equal."""
     count = 0
-    for i in prange(n):
+    for a in prange(len(rows)):
+        i = rows[a]
         for k in range(offsets[i], offsets[i + 1]):
             if damage[k] < 1.0 and (lost[i] or lost[neighbours[k]]):
                 damage[k] = 1.0

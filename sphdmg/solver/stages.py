@@ -244,6 +244,7 @@ class DamageStage:
         self._damage_bonds = [backend.build(law.driver.damage_bonds) for law in laws]
         self._visibility_bonds = [backend.build(law.driver.visibility_bonds) for law in laws]
         self.any_rule = any(law.rule is not None for law in laws)
+        self._row_failed = np.zeros(scene.n, np.bool_)
         b = backend
         self._particle_measures, self._tension_bounds = b.particle_measures, b.tension_bounds
         self._symmetrise, self._rows_with, self._detach = b.symmetrise, b.rows_with, b.detach
@@ -259,9 +260,10 @@ class DamageStage:
             if law.rule is not None:
                 visibility_bonds(law.first, law.first, law.rule_params, s.X, s.offsets, s.neighbours, st.damage,
                                  st.failed)
-        self._symmetrise(0, s.offsets, s.damage_partner, st.damage, st.failed)
+        no_rows = np.zeros(0, np.int64)
+        self._symmetrise(no_rows, s.offsets, s.damage_partner, st.damage, st.failed)
         self._rows_with(0, s.offsets, st.failed, np.zeros(s.n, np.bool_))
-        self._detach(0, s.offsets, s.neighbours, np.zeros(s.n, np.bool_), st.damage, st.failed)
+        self._detach(no_rows, s.offsets, s.neighbours, np.zeros(s.n, np.bool_), st.damage, st.failed)
         self._first_modes(0, 0, s.offsets, st.bond_mode, st.failure_mode)
 
     def run(self, dt: float):
@@ -297,13 +299,34 @@ class DamageStage:
             self.first_failure = self._now
         # both ends of a bond must see it fail before the rules run, and see what they broke after
         if self.any_rule:
-            self._symmetrise(s.n, s.offsets, s.damage_partner, st.damage, st.failed)
+            self._symmetrise(self._rows_to_share(), s.offsets, s.damage_partner, st.damage, st.failed)
             for law, visibility_bonds in zip(self.laws, self._visibility_bonds):
                 if law.rule is not None:
                     visibility_bonds(law.first, law.last, law.rule_params, s.X, s.offsets, s.neighbours, st.damage,
                                      st.failed)
-        self._symmetrise(s.n, s.offsets, s.damage_partner, st.damage, st.failed)
+        self._symmetrise(self._rows_to_share(), s.offsets, s.damage_partner, st.damage, st.failed)
         self.update_bond_set()
+
+    def _rows_to_share(self) -> np.ndarray:
+        """The rows whose damage may differ from their partners': those with a failed or
+        a damaging bond. Only a growing or a failing bond changes its damage, and every
+        pair was equal after the last failure."""
+        s, st = self.scene, self.state
+        self._rows_with(s.n, s.offsets, st.failed, self._row_failed)
+        return np.flatnonzero(self._row_failed | st.row_damaging)
+
+    def _rows_touching(self, lost: np.ndarray) -> np.ndarray:
+        """The rows with a bond to a particle in `lost`: the lost particles' own and their
+        neighbours'. Every row when a ghost is lost, since a ghost has no list of the
+        rows that hold it."""
+        s = self.scene
+        if lost[s.n:].any():
+            return np.arange(s.n)
+        mine = np.flatnonzero(lost[: s.n])
+        starts, lengths = s.offsets[mine], s.offsets[mine + 1] - s.offsets[mine]
+        first_of_each = np.repeat(starts - (np.cumsum(lengths) - lengths), lengths)
+        near = s.neighbours[first_of_each + np.arange(int(lengths.sum()))]
+        return np.union1d(mine, near[near < s.n]).astype(np.int64)
 
     def update_bond_set(self):
         """L^-1 and support for the particles with bonds marked in `failed`. A particle
@@ -327,7 +350,8 @@ class DamageStage:
             supported_before = st.supported.copy()
             self.correction.run(changed_now)
             lost = supported_before & ~st.supported
-            if not lost.any() or not self._detach(s.n, s.offsets, s.neighbours, lost, st.damage, st.failed):
+            if not lost.any() or not self._detach(self._rows_touching(lost), s.offsets, s.neighbours, lost, st.damage,
+                                                  st.failed):
                 break
         self._book_fracture(changed)
 
