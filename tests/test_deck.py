@@ -354,8 +354,8 @@ def test_the_full_sphere_panel_is_estimated_before_any_particle_is_made(tmp_path
     code, out, err = _validate(tmp_path, None, "--max-particles", "1000000", text=(EXAMPLES / FULL[0]).read_text())
     assert code == 2 and out == ""
     assert err == ("invalid deck deck.json:\n  bodies.panel.spacing: the deck makes about 1.42e+07 particles "
-                   "(volume / spacing^3; body 'panel' about 1.42e+07), about 47.8 GB at 1000 B a particle + 74 bonds "
-                   "x 32 B; expected at most 1000000 particles, as --max-particles sets: coarsen the spacing, or "
+                   "(volume / spacing^3; body 'panel' about 1.42e+07), about 196 GB at 2000 B a particle + 74 bonds "
+                   "x 160 B; expected at most 1000000 particles, as --max-particles sets: coarsen the spacing, or "
                    "set the limit with --max-particles N\n")
 
 
@@ -485,12 +485,12 @@ def test_particle_bound_from_memory_and_from_the_option(tmp_path, monkeypatch):
     code, out, err = _validate(tmp_path, deck, "--max-particles", "299")
     assert code == 2 and err == (
         "invalid deck deck.json:\n  bodies.target.spacing: the deck makes about 300 particles (volume / spacing^1; "
-        "body 'target' about 200), about 346 kB at 1000 B a particle + 5 bonds x 32 B; expected at most 299 "
+        "body 'target' about 200), about 830 kB at 2000 B a particle + 5 bonds x 160 B; expected at most 299 "
         "particles, as --max-particles sets: coarsen the spacing, or set the limit with --max-particles N\n")
     assert _validate(tmp_path, deck, "--max-particles", "300")[0] == 0
-    monkeypatch.setattr(limits, "machine_memory", lambda: 300_000)  # 260 particles of this deck
+    monkeypatch.setattr(limits, "machine_memory", lambda: 300_000)  # 108 particles of this deck
     code, out, err = _validate(tmp_path, deck)
-    assert code == 2 and "expected at most 260 particles, what fits in this machine's 300 kB of memory" in err
+    assert code == 2 and "expected at most 108 particles, what fits in this machine's 300 kB of memory" in err
     assert _validate(tmp_path, deck, "--max-particles", "1000")[0] == 0  # the option raises it
 
 

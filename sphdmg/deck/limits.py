@@ -18,11 +18,13 @@ import numpy as np
 
 from . import models as m
 
-# bytes of a particle's rows in the state and the scene, bonds apart: kept on the
-# high side of what runs measure, so the bound errs towards refusing
-PARTICLE_BYTES = 1000
-# bytes of a bond's rows: the widest row of §7.3 (damage laws with a state, areas)
-BOND_BYTES = 32
+# bytes of a particle's rows in the state and the scene, bonds apart, and of a bond's
+# rows: a run's peak memory less the interpreter's, with setup's and the recorder's
+# temporaries, kept on the high side of what runs measure so that the bound errs
+# towards refusing (docs/benchmarks.md, *The sphere on the laminate*: a bound from the
+# arrays alone let a scene four times too large through)
+PARTICLE_BYTES = 2000
+BOND_BYTES = 160
 # bytes a lattice point costs while a curved body's bounding grid is cut down to it
 GRID_POINT_BYTES = 64
 
