@@ -265,6 +265,17 @@ def rows_with(n, offsets, flags, out):
 
 
 @jit(parallel=True)
+def rows_with_among(rows, offsets, flags, out):
+    """out[i] = any flag in row i, for the rows in `rows` (out elsewhere untouched)."""
+    for a in prange(len(rows)):
+        i = rows[a]
+        hit = False
+        for k in range(offsets[i], offsets[i + 1]):
+            hit = hit or flags[k]
+        out[i] = hit
+
+
+@jit(parallel=True)
 def detach(rows, offsets, neighbours, lost, damage, failed):
     """Breaks every intact bond of `rows` with an end in `lost` (particles, ghosts
     included, that have just lost their support); returns how many. Row i writes only

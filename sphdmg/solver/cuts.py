@@ -68,15 +68,15 @@ class Cuts:
             self.first[self.scene.body_names[b]] = (time, self._planes[b][cut].tolist())
 
     def record(self, failed: np.ndarray, time: float):
-        """Take the bonds flagged in `failed` (failed in this step, once each) off the
-        counts of the bodies not cut yet; a plane whose count reaches 0 is a cut."""
+        """Take the bonds `failed` (indices, ascending, failed in this step, once each) off
+        the counts of the bodies not cut yet; a plane whose count reaches 0 is a cut."""
         names = self.scene.body_names
         waiting = [b for b in self._planes if names[b] not in self.first]
         if not waiting:
             return
         for b in waiting:
             start, stop = self._bonds[b]
-            mine = start + np.flatnonzero(failed[start:stop])
+            mine = failed[np.searchsorted(failed, start):np.searchsorted(failed, stop)]
             if len(mine) == 0:
                 continue
             self._intact[b] -= self._count(b, mine)

@@ -23,6 +23,7 @@ import numpy as np
 from ..core.contact import SKIN, contact_pairs
 from ..core.damage import first_modes, lattice_area_scale
 from ..core.kinematics import deformation_pass
+from ..core.rows import bonds_of
 from .cuts import Cuts
 
 
@@ -248,6 +249,7 @@ class DamageStage:
         b = backend
         self._particle_measures, self._tension_bounds = b.particle_measures, b.tension_bounds
         self._symmetrise, self._rows_with, self._detach = b.symmetrise, b.rows_with, b.detach
+        self._rows_with_among = b.rows_with_among
         self._copy_upward = b.copy_upward
         self._first_modes = b.build(first_modes)
         self._record_rest_lengths = b.record_rest_lengths
@@ -323,9 +325,7 @@ class DamageStage:
         if lost[s.n:].any():
             return np.arange(s.n)
         mine = np.flatnonzero(lost[: s.n])
-        starts, lengths = s.offsets[mine], s.offsets[mine + 1] - s.offsets[mine]
-        first_of_each = np.repeat(starts - (np.cumsum(lengths) - lengths), lengths)
-        near = s.neighbours[first_of_each + np.arange(int(lengths.sum()))]
+        near = s.neighbours[bonds_of(s.offsets, mine)]
         return np.union1d(mine, near[near < s.n]).astype(np.int64)
 
     def update_bond_set(self):
@@ -339,19 +339,28 @@ class DamageStage:
         s, st = self.scene, self.state
         changed = np.zeros(s.n, np.bool_)  # every row whose bond set changed in this stage
         changed_now = np.zeros(s.n, np.bool_)  # those of one pass of the cascade
+        touching = None  # the rows a pass's failures can lie in; None: any row
         while True:
-            self._rows_with(s.n, s.offsets, st.failed, changed_now)
+            if touching is None:
+                self._rows_with(s.n, s.offsets, st.failed, changed_now)
+            else:
+                changed_now[:] = False
+                self._rows_with_among(touching, s.offsets, st.failed, changed_now)
             changed |= changed_now
             rows = np.flatnonzero(changed_now)
             self._record_rest_lengths(rows, s.offsets, s.neighbours, st.x, st.failed, st.contact_rest)
             self.contact.add_failed_bonds(rows, st.failed, st.contact_rest)  # their ends may touch now
-            self.cuts.record(st.failed, self._now)
-            st.failed[:] = False
+            failed_bonds = bonds_of(s.offsets, rows)
+            failed_bonds = failed_bonds[st.failed[failed_bonds]]
+            self.cuts.record(failed_bonds, self._now)
+            st.failed[failed_bonds] = False
             supported_before = st.supported.copy()
             self.correction.run(changed_now)
             lost = supported_before & ~st.supported
-            if not lost.any() or not self._detach(self._rows_touching(lost), s.offsets, s.neighbours, lost, st.damage,
-                                                  st.failed):
+            if not lost.any():
+                break
+            touching = self._rows_touching(lost)  # the next pass's failures are the detached bonds
+            if not self._detach(touching, s.offsets, s.neighbours, lost, st.damage, st.failed):
                 break
         self._book_fracture(changed)
 
