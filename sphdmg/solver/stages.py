@@ -163,9 +163,9 @@ class Contact:
         """Merge the pairs of the bonds marked in `failed` (rows `rows`) into the list:
         their ends may touch now. Within the contact distance plus the skin, as a search
         would take them, and in each row in neighbour order, as a search leaves it, so
-        the forces are summed in the same order either way. A pair farther apart cannot close the
-        skin before the next search. In the sphere scene bonds fail in most steps, and
-        searching the whole list again each time made contact the largest stage."""
+        the forces are summed in the same order either way. A pair farther apart cannot
+        close the skin before the next search. In the sphere scene bonds fail in most
+        steps, and searching the whole list again each time made contact the largest stage."""
         if self.pairs is None or not self.active:
             return
         s, st = self.scene, self.state
