@@ -470,7 +470,7 @@ def test_chang_chang_in_the_damage_stage_owner_and_symmetrisation():
     assert damaging.tolist() == [True, False]
     assert damage.tolist() == [1.0, 0.0]
     assert failed.tolist() == [True, False]
-    symmetrise(2, offsets, reverse, damage, failed)
+    symmetrise(np.arange(2), offsets, reverse, damage, failed)  # both rows: one has failed
     assert damage.tolist() == [1.0, 1.0]
     assert failed.tolist() == [True, True]
     assert damaging.tolist() == [True, False]  # the owner stays recorded
