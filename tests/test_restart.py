@@ -205,6 +205,29 @@ def test_a_restart_refuses_a_deck_whose_physics_changed(tmp_path):
     assert "changed: time.cfl" in r.stderr
 
 
+def test_a_checkpoint_from_before_a_field_existed_restarts_without_changes(tmp_path):
+    """A checkpoint written before a field was added has no value for it; this version
+    fills in its default, which is what the checkpoint ran with. The restart must not
+    take that for a change (it did: a Chang-Chang checkpoint from before
+    `fibre_shear_weight` needed --restart-with-changes). A field whose old value was not
+    the default still counts."""
+    from sphdmg.io.checkpoint import deck_digest
+
+    deck, sets = FLYER_1D
+    out = tmp_path / "short.h5"
+    assert _run(deck, sets + ["time.end=0.3 us"], out, 1).returncode == 0
+    with h5py.File(tmp_path / "short.checkpoint.h5", "r+") as f:
+        older = json.loads(f.attrs["deck"])
+        assert older["bodies"]["target"]["damage"].pop("growth_while") == "initiated"  # the default
+        older["bodies"]["target"]["damage"]["visibility"]["mode"] = 2  # the run's is 3
+        f.attrs["deck"] = json.dumps(older)
+        f.attrs["deck_sha256"] = deck_digest(f.attrs["deck"])
+    r = subprocess.run(_command(deck, sets, "--restart", str(out)), capture_output=True, text=True)
+    assert r.returncode == 2 and r.stderr.strip() == (
+        f"error: --restart {out}: the deck differs from the one the checkpoint ran, in "
+        f"bodies.target.damage.visibility.mode; give --restart-with-changes to go on with the new values")
+
+
 def test_a_restart_after_the_last_checkpoint_keeps_the_whole_result(tmp_path):
     """Killed after its last snapshot, or restarted when it had finished: nothing is left to
     step, and the rebuilt result file must still hold every history."""

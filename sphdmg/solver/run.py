@@ -39,6 +39,18 @@ class Result:
     simulation: Simulation | None = field(default=None, repr=False)
 
 
+def _resolved_today(deck_json: str) -> str:
+    """The checkpoint's deck as this version resolves it, so that a field added since,
+    which the checkpoint's deck lacks and this version fills with its default, is not
+    taken for a change. The text as stored where this version no longer reads it."""
+    from ..deck.load import DeckError, parse_deck
+
+    try:
+        return parse_deck(json.loads(deck_json), max_particles=2**62).model_dump_json(by_alias=True)
+    except (DeckError, ValueError):
+        return deck_json
+
+
 def _resume(sim: Simulation, source: Path, path: Path, deck_json: str, with_changes: bool, stream):
     """Continue from the checkpoint that `--restart source` means: its persistent fields
     into the state, the derived ones rebuilt. Returns the checkpoint; the result file
@@ -48,7 +60,7 @@ def _resume(sim: Simulation, source: Path, path: Path, deck_json: str, with_chan
 
     try:
         checkpoint = read_checkpoint(find_checkpoint(source))
-        changed = changed_fields(checkpoint.deck_json, deck_json)
+        changed = changed_fields(_resolved_today(checkpoint.deck_json), deck_json)
         if changed and not with_changes:
             shown = ", ".join(changed[:8]) + (f" and {len(changed) - 8} more" if len(changed) > 8 else "")
             raise CheckpointError(f"the deck differs from the one the checkpoint ran, in {shown}; "
