@@ -107,9 +107,10 @@ def test_3d_column_spalls_when_the_1d_model_does(spacing):
 
 
 def test_the_bar_is_cut_where_its_undamaged_tension_first_reaches_the_spall_strength():
-    """Cochran-Banner starts at the spall strength and grows only while loaded, so the
-    1D bar's first cut lies where the same bar without damage first reaches 1.2 GPa,
-    to one spacing. Measured at 100 um: layers 4.55 and 4.65 mm at 2.946 us, cut 4.60 mm
+    """Cochran-Banner starts a bond at the spall strength, and the bar's damage localises
+    where it starts, so the 1D bar's first cut lies where the same bar without damage
+    first reaches 1.2 GPa, to one spacing (the 3D column at 50 um does not: it fails
+    0.275 mm from where it starts). Measured at 100 um: layers 4.55 and 4.65 mm at 2.946 us, cut 4.60 mm
     at 3.069 us (docs/decisions.md, Damage: *The bar and the column differ before any
     bond fails*)."""
     spacing = 1e-4
