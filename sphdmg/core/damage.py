@@ -255,17 +255,7 @@ def copy_upward(first, last, offsets, upper, reverse, values):
 
 
 @jit(parallel=True)
-def rows_with(n, offsets, flags, out):
-    """out[i] = any flag in row i."""
-    for i in prange(n):
-        hit = False
-        for k in range(offsets[i], offsets[i + 1]):
-            hit = hit or flags[k]
-        out[i] = hit
-
-
-@jit(parallel=True)
-def rows_with_among(rows, offsets, flags, out):
+def rows_with(rows, offsets, flags, out):
     """out[i] = any flag in row i, for the rows in `rows` (out elsewhere untouched)."""
     for a in prange(len(rows)):
         i = rows[a]

@@ -44,7 +44,6 @@ STEP_KERNELS = {
     "bond_areas": damage.bond_areas,
     "symmetrise": damage.symmetrise,
     "rows_with": damage.rows_with,
-    "rows_with_among": damage.rows_with_among,
     "detach": damage.detach,
     "copy_upward": damage.copy_upward,
     "kick": integration.kick,

@@ -146,6 +146,8 @@ class Contact:
         self._count_failed, self._merge_failed = backend.count_failed_pairs, backend.merge_failed_pairs
         self.candidate_row = np.full(scene.n_total, -1, np.int64)
         self.candidate_row[scene.contact_candidates] = np.arange(len(scene.contact_candidates))
+        # how far apart a pair may be and still enter the list, per pair of bodies, as contact_pairs takes it
+        self.reach = np.where(scene.contact_allowed, scene.contact_distance + self.skin, 0.0)
         # bodies touching by their surface points (setup.surface): where those points are, and
         # the force on each, which the layers then take
         self.surface = scene.surface
@@ -170,17 +172,16 @@ class Contact:
             return
         s, st = self.scene, self.state
         pair_offsets, pairs, pair_distance = self.pairs
-        reach = np.where(s.contact_allowed, s.contact_distance + self.skin, 0.0)
         counts = np.zeros(len(s.contact_candidates), np.int64)
-        self._count_failed(rows, st.x, s.body, self.candidate_row, s.contact_allowed, reach, s.offsets, s.neighbours,
-                           failed, pair_offsets, pairs, counts)
+        self._count_failed(rows, st.x, s.body, self.candidate_row, s.contact_allowed, self.reach, s.offsets,
+                           s.neighbours, failed, pair_offsets, pairs, counts)
         if not counts.any():
             return
         new_offsets = pair_offsets.copy()
         new_offsets[1:] += np.cumsum(counts)
         new_pairs = np.empty(new_offsets[-1], pairs.dtype)
         new_distance = np.empty(new_offsets[-1], pair_distance.dtype)
-        self._merge_failed(st.x, s.body, s.contact_candidates, self.candidate_row, s.contact_allowed, reach,
+        self._merge_failed(st.x, s.body, s.contact_candidates, self.candidate_row, s.contact_allowed, self.reach,
                            s.contact_distance, s.offsets, s.neighbours, failed, rest_length, pair_offsets, pairs,
                            pair_distance, counts, new_offsets, new_pairs, new_distance)
         self.pairs = (new_offsets, new_pairs, new_distance)
@@ -249,7 +250,7 @@ class DamageStage:
         b = backend
         self._particle_measures, self._tension_bounds = b.particle_measures, b.tension_bounds
         self._symmetrise, self._rows_with, self._detach = b.symmetrise, b.rows_with, b.detach
-        self._rows_with_among = b.rows_with_among
+        self._every_row = np.arange(scene.n)
         self._copy_upward = b.copy_upward
         self._first_modes = b.build(first_modes)
         self._record_rest_lengths = b.record_rest_lengths
@@ -264,7 +265,7 @@ class DamageStage:
                                  st.failed)
         no_rows = np.zeros(0, np.int64)
         self._symmetrise(no_rows, s.offsets, s.damage_partner, st.damage, st.failed)
-        self._rows_with(0, s.offsets, st.failed, np.zeros(s.n, np.bool_))
+        self._rows_with(no_rows, s.offsets, st.failed, np.zeros(s.n, np.bool_))
         self._detach(no_rows, s.offsets, s.neighbours, np.zeros(s.n, np.bool_), st.damage, st.failed)
         self._first_modes(0, 0, s.offsets, st.bond_mode, st.failure_mode)
 
@@ -314,7 +315,7 @@ class DamageStage:
         a damaging bond. Only a growing or a failing bond changes its damage, and every
         pair was equal after the last failure."""
         s, st = self.scene, self.state
-        self._rows_with(s.n, s.offsets, st.failed, self._row_failed)
+        self._rows_with(self._every_row, s.offsets, st.failed, self._row_failed)
         return np.flatnonzero(self._row_failed | st.row_damaging)
 
     def _rows_touching(self, lost: np.ndarray) -> np.ndarray:
@@ -323,7 +324,7 @@ class DamageStage:
         rows that hold it."""
         s = self.scene
         if lost[s.n:].any():
-            return np.arange(s.n)
+            return self._every_row
         mine = np.flatnonzero(lost[: s.n])
         near = s.neighbours[bonds_of(s.offsets, mine)]
         return np.union1d(mine, near[near < s.n]).astype(np.int64)
@@ -342,10 +343,10 @@ class DamageStage:
         touching = None  # the rows a pass's failures can lie in; None: any row
         while True:
             if touching is None:
-                self._rows_with(s.n, s.offsets, st.failed, changed_now)
+                self._rows_with(self._every_row, s.offsets, st.failed, changed_now)
             else:
                 changed_now[:] = False
-                self._rows_with_among(touching, s.offsets, st.failed, changed_now)
+                self._rows_with(touching, s.offsets, st.failed, changed_now)
             changed |= changed_now
             rows = np.flatnonzero(changed_now)
             self._record_rest_lengths(rows, s.offsets, s.neighbours, st.x, st.failed, st.contact_rest)
@@ -395,7 +396,7 @@ class DamageStage:
     def restore(self):
         """The rows with a damaging bond, from the restored bonds."""
         s, st = self.scene, self.state
-        self._rows_with(s.n, s.offsets, st.damaging, st.row_damaging)
+        self._rows_with(self._every_row, s.offsets, st.damaging, st.row_damaging)
 
 
 class Integration:
