@@ -226,16 +226,21 @@ def _with_and_without_screen(deck, end, count_calls):
 
 @pytest.mark.validation  # two whole runs, compared
 @pytest.mark.parametrize("scene", ["flyer plate 1D", "flyer plate 1D, weakened", "cracking block 3D",
-                                   "ball on a cross-ply plate"])
+                                   "ball on a cross-ply plate", "cube on a brittle plate"])
 def test_skipping_rows_that_cannot_initiate_changes_nothing(scene):
     """The 1D flyer plate spalls late, after most rows have been skipped in
     compression; the block cracks at once, beside a slab that presses it. Weakened:
     the target with Weibull scatter and a weak spot of 0.8 beside the spall plane,
     where the screen's bound must count the row's weakest neighbour. The ball's
     plate is screened by Chang-Chang's row bound (its first bond fails at 2.7 us,
-    and 4 us is some 400 bonds broken in every mode's direction)."""
+    and 4 us is some 400 bonds broken in every mode's direction). The cube's plate is
+    screened at its rows' neighbours' largest principal stress: from 3.5 us on, the
+    peak under the cube lets every row past the bound at the scene's largest (measured:
+    99.9-100 % of the rows in the last 20 steps to 4.5 us)."""
     if scene == "ball on a cross-ply plate":
         deck, end = deck_from(impact_deck(EXAMPLES, "ball_cross_ply_impact.json", 4)), 4e-6
+    elif scene == "cube on a brittle plate":
+        deck, end = deck_from(impact_deck(EXAMPLES, "cube_plate_impact.json", 3)), 4.5e-6
     elif scene.startswith("flyer plate 1D"):
         deck = example("flyer_plate_1d.json")
         if scene.endswith("weakened"):

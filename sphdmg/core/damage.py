@@ -34,6 +34,9 @@ NEEDS = ("traction", "von_mises", "max_principal", "material_stress", "material_
 # at most 1/2 (vm_i + max_j vm_j). A monotone criterion below 1 there cannot initiate
 # any bond of i, and the driver skips the row unless a bond of it is damaging already.
 SCREENABLE = frozenset({"traction", "max_principal", "von_mises"})
+# Their masks: a row the bound at the scene's largest values lets through is bounded
+# again at the largest of its own neighbours'.
+NEIGHBOUR_BOUNDED = NEED_TRACTION | NEED_MAX_PRINCIPAL | NEED_VON_MISES
 
 # A row is skipped when its bound is below this, not 1: a law's row bound
 # (hookspecs.Law.row_bound) is another function than its criterion, and fused

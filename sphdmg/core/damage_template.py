@@ -20,8 +20,8 @@ from numba import prange
 
 from sphdmg._jit import jit
 from sphdmg.core.damage import (NEED_AREA, NEED_MATERIAL_DIRECTION, NEED_MATERIAL_STRESS, NEED_MAX_PRINCIPAL,
-                                NEED_STRETCH, NEED_TRACTION, NEED_VOLUME_INCREMENT, NEED_VON_MISES, Q_SIZE,
-                                SCREEN_BELOW, STRESS_SLOTS, material_direction, material_stress, own_material_stress,
+                                NEED_STRETCH, NEED_TRACTION, NEED_VOLUME_INCREMENT, NEED_VON_MISES, NEIGHBOUR_BOUNDED,
+                                Q_SIZE, SCREEN_BELOW, STRESS_SLOTS, material_direction, material_stress, own_material_stress,
                                 single_mode, stretch, traction)
 from sphdmg.hookspecs import Q
 
@@ -48,7 +48,9 @@ def damage_bonds(first, last, p_init, needs_initiation, p_grow, needs_growth, sc
     one only for what the growth law reads (the needs are core.damage.NEED_ bits).
     `screened`: a row without damaging bonds (`row_damaging`) is skipped when the
     criterion stays below 1 at the bounds of core.damage.SCREENABLE, from `tension`
-    (core.damage.tension_bounds) and the particles' von Mises stress, or, for a
+    (core.damage.tension_bounds) and the particles' von Mises stress (their largest in
+    the scene, `tension_max` and `von_mises_max`, and where that lets the row through,
+    their largest over the row's neighbours), or, for a
     law with a `row_bound` (hookspecs.Law), when that stays below 1 at the
     particle's own material stress.
     `volume_change` is V0_i dJ_i of this step, per particle, so that the two copies
@@ -82,18 +84,31 @@ def damage_bonds(first, last, p_init, needs_initiation, p_grow, needs_growth, sc
         # divided by the bond's factor
         seen = np.zeros(Q_SIZE) if SCALE_STRESS else q
         # a row below the bound cannot start a bond, nor grow one that grows only while loaded
+        start = upper[i] if pairs_once else offsets[i]
         if screened and (GROW_WHILE_LOADED or not row_damaging[i]):
-            q[Q.TRACTION] = q[Q.MAX_PRINCIPAL] = 0.5 * (tension[i] + tension_max)
-            if needs_initiation & NEED_VON_MISES:
-                q[Q.VON_MISES] = 0.5 * (von_mises[i] + von_mises_max)
-            if needs_initiation & NEED_MATERIAL_STRESS:
-                own_material_stress(axes, sigma, i, q)
-            bound = row_bound(q, p_init)
-            if WEAKENED:  # laws.compile_damage screens no SCALE_STRESS body
-                bound *= row_weakness[i]
+            tension_near, von_mises_near = tension_max, von_mises_max
+            for attempt in range(2):
+                q[Q.TRACTION] = q[Q.MAX_PRINCIPAL] = 0.5 * (tension[i] + tension_near)
+                if needs_initiation & NEED_VON_MISES:
+                    q[Q.VON_MISES] = 0.5 * (von_mises[i] + von_mises_near)
+                if needs_initiation & NEED_MATERIAL_STRESS:
+                    own_material_stress(axes, sigma, i, q)
+                bound = row_bound(q, p_init)
+                if WEAKENED:  # laws.compile_damage screens no SCALE_STRESS body
+                    bound *= row_weakness[i]
+                if bound < SCREEN_BELOW or attempt == 1 or not needs_initiation & NEIGHBOUR_BOUNDED:
+                    break
+                # the scene's largest values let the row through, which one peak near an
+                # impact does for every row: try the largest among the row's own neighbours
+                tension_near = von_mises_near = -np.inf
+                for k in range(start, offsets[i + 1]):
+                    j = neighbours[k]
+                    tension_near = max(tension_near, tension[j])
+                    if needs_initiation & NEED_VON_MISES:
+                        von_mises_near = max(von_mises_near, von_mises[j])
             if bound < SCREEN_BELOW:
                 continue
-        for k in range(upper[i] if pairs_once else offsets[i], offsets[i + 1]):
+        for k in range(start, offsets[i + 1]):
             if damage[k] >= 1.0:
                 continue
             j = neighbours[k]
