@@ -378,10 +378,12 @@ def _every_row_detached(offsets, neighbours, lost, damage, failed):
 @pytest.mark.validation  # three runs through their fractures
 @pytest.mark.parametrize("scene", ["3D flyer-plate column", "ball on a cross-ply plate", "snapping bar 3D"])
 def test_the_stage_visits_only_the_rows_a_failure_can_change(scene):
-    """The stage shares damage between the two bonds of a pair from the rows with a
-    failed or a damaging bond only, and detaches lost particles from their own and
+    """The stage shares damage between the two bonds of a pair from the rows in which
+    the drivers saw a bond fail or grow only, updates the bond set from the rows with
+    a failed bond it finds from those, and detaches lost particles from their own and
     their neighbours' rows only: at every call, the same damage and flags, to the bit,
-    as a pass over every bond. The column has Cochran-Banner growth and mirror images
+    as a pass over every bond, and every row with a failed bond among those the update
+    is given. The column has Cochran-Banner growth and mirror images
     across four planes, the ball Chang-Chang (one-sided) and two planes, the bar a
     cascade of particles losing their support."""
     from conftest import flyer_plate_pair
@@ -397,8 +399,8 @@ def test_the_stage_visits_only_the_rows_a_failure_can_change(scene):
     partner = s.damage_partner
     paired = partner >= 0
     assert np.array_equal(partner[partner[paired]], np.flatnonzero(paired)), "the partners must pair off"
-    calls = {"share": 0, "detach": 0}
-    share, detach = stage._symmetrise, stage._detach
+    calls = {"share": 0, "detach": 0, "update": 0}
+    share, detach, update = stage._symmetrise, stage._detach, stage.update_bond_set
 
     def checked_share(rows, offsets, partner, damage, failed):
         expected = _every_bond_shared(partner, damage, failed)
@@ -413,9 +415,16 @@ def test_the_stage_visits_only_the_rows_a_failure_can_change(scene):
         calls["detach"] += 1
         return count
 
-    stage._symmetrise, stage._detach = checked_share, checked_detach
+    def checked_update(rows):
+        failing = np.zeros(s.n, bool)
+        stage._rows_with(np.arange(s.n), s.offsets, sim.state.failed, failing)
+        assert np.isin(np.flatnonzero(failing), rows).all()
+        calls["update"] += 1
+        update(rows)
+
+    stage._symmetrise, stage._detach, stage.update_bond_set = checked_share, checked_detach, checked_update
     while sim.time < end:
         sim.step(sim.stable_dt())
-    assert calls["share"] > 0, "bonds must fail"
+    assert calls["share"] > 0 and calls["update"] > 0, "bonds must fail"
     if scene == "snapping bar 3D":
         assert calls["detach"] > 0, "particles must lose their support"

@@ -72,7 +72,8 @@ def test_kernels_defined_in_a_function_still_drive_damage():
     for expected in (0.5, 1.0):
         driver.damage_bonds(0, 2, np.zeros(1), nothing, np.zeros(1), nothing, False, np.zeros(0), 0.0, 0.0, False, np.zeros(2, np.int64), np.full(2, -1), X.copy(), X, offsets,
                             neighbours, sigma, axes, np.zeros(2), np.zeros(2), np.zeros(2), np.zeros(0), 1e-9, damage,
-                            damaging, np.zeros(2, np.bool_), np.zeros((2, 1)), failed, np.zeros(0), np.zeros(0),
+                            damaging, np.zeros(2, np.bool_), np.zeros((2, 1)), failed, np.zeros(2, np.bool_),
+                            np.zeros(0), np.zeros(0),
                             np.array([0, 1], np.int8), np.zeros(2, np.int8))
         assert damage.tolist() == [expected, expected]
     assert failed.all()

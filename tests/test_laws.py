@@ -464,7 +464,8 @@ def test_chang_chang_in_the_damage_stage_owner_and_symmetrisation():
     count, started = driver.damage_bonds(
         0, 2, p_init, needs, p_grow, nothing, False, np.zeros(0), 0.0, 0.0, False, np.zeros(2, np.int64), np.full(2, -1),
         X.copy(), X, offsets, neighbours, sigma, axes, np.zeros(2), np.zeros(2), np.zeros(2), np.zeros(0), 1e-9, damage,
-        damaging, np.zeros(2, np.bool_), state, failed, np.zeros(0), np.zeros(0), np.arange(6, dtype=np.int8), bond_mode)
+        damaging, np.zeros(2, np.bool_), state, failed, np.zeros(2, np.bool_), np.zeros(0), np.zeros(0),
+        np.arange(6, dtype=np.int8), bond_mode)
     assert (count, started) == (1, 1)
     assert bond_mode.tolist() == [1, 0]  # fibre tension, on the owner's copy only
     assert damaging.tolist() == [True, False]

@@ -39,11 +39,13 @@ WEAKENED = SCALE_STRESS = GROW_WHILE_LOADED = False  # SWITCHES
 @jit(parallel=True)
 def damage_bonds(first, last, p_init, needs_initiation, p_grow, needs_growth, screened, tension, tension_max,
                  von_mises_max, pairs_once, upper, reverse, x, X, offsets, neighbours, sigma, axes, von_mises,
-                 max_principal, volume_change, area, dt, damage, damaging, row_damaging, state, failed, weakness,
-                 row_weakness, mode_codes, bond_mode):
+                 max_principal, volume_change, area, dt, damage, damaging, row_damaging, state, failed, row_failed,
+                 weakness, row_weakness, mode_codes, bond_mode):
     """Initiation and growth for the bonds of particles first..last-1; marks in
     `failed` the bonds that reach damage 1 in this step; returns how many, and how
-    many bonds started to damage.
+    many bonds started to damage; `row_failed[i]` says whether a bond row i grows failed
+    (with `pairs_once`, its reverse copy too, in a row not marked), and
+    `row_damaging[i]` whether one is still growing, for every row the loop visits.
     A bond not yet damaging pays only for what the criterion reads; a damaging
     one only for what the growth law reads (the needs are core.damage.NEED_ bits).
     `screened`: a row without damaging bonds (`row_damaging`) is skipped when the
@@ -78,13 +80,14 @@ def damage_bonds(first, last, p_init, needs_initiation, p_grow, needs_growth, sc
     started = 0
     top_mode = len(mode_codes) - 1
     for i in prange(first, last):
+        row_failed[i] = False
         q = np.zeros(Q_SIZE)
         q[Q.DT] = dt
         # the row the criterion and the mode see: q itself, or its copy with the stress
         # divided by the bond's factor
         seen = np.zeros(Q_SIZE) if SCALE_STRESS else q
-        # a row below the bound cannot start a bond, nor grow one that grows only while loaded
         start = upper[i] if pairs_once else offsets[i]
+        # a row below the bound cannot start a bond, nor grow one that grows only while loaded
         if screened and (GROW_WHILE_LOADED or not row_damaging[i]):
             tension_near, von_mises_near = tension_max, von_mises_max
             for attempt in range(2):
@@ -108,6 +111,7 @@ def damage_bonds(first, last, p_init, needs_initiation, p_grow, needs_growth, sc
                         von_mises_near = max(von_mises_near, von_mises[j])
             if bound < SCREEN_BELOW:
                 continue
+        growing = False
         for k in range(start, offsets[i + 1]):
             if damage[k] >= 1.0:
                 continue
@@ -158,7 +162,6 @@ def damage_bonds(first, last, p_init, needs_initiation, p_grow, needs_growth, sc
                 if index < 1.0:
                     break
                 damaging[k] = True
-                row_damaging[i] = True
                 code = mode_codes[min(max(mode(seen, p_init), 1), top_mode)]
                 bond_mode[k] = code
                 began = True
@@ -168,19 +171,23 @@ def damage_bonds(first, last, p_init, needs_initiation, p_grow, needs_growth, sc
                 needs = growth_only
             if began:  # counted here, not in the loop above: numba's threaded build drops a reduction made there
                 started += 1
-            if not damaging[k] or not loaded:
+            if not damaging[k]:
                 continue
-            w = growth(q, p_grow, state[k], damage[k])
-            r = reverse[k] if pairs_once else -1
-            if w > damage[k]:
-                damage[k] = min(w, 1.0)
-                if r >= 0:
-                    damage[r] = damage[k]
-                if damage[k] >= 1.0:
-                    failed[k] = True
-                    count += 1
+            if loaded:
+                w = growth(q, p_grow, state[k], damage[k])
+                r = reverse[k] if pairs_once else -1
+                if w > damage[k]:
+                    damage[k] = min(w, 1.0)
                     if r >= 0:
-                        failed[r] = True
+                        damage[r] = damage[k]
+                    if damage[k] >= 1.0:
+                        failed[k] = True
+                        count += 1
+                        row_failed[i] = True
+                        if r >= 0:
+                            failed[r] = True
+            growing = growing or damage[k] < 1.0
+        row_damaging[i] = growing
     return count, started
 
 

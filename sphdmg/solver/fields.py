@@ -78,7 +78,7 @@ FIELDS = (
     Field("viscous_heat", PARTICLES),
     Field("contact_energy", WITH_GHOSTS),
     Field("touching", WITH_GHOSTS, dtype=np.int64, doc="contacts each particle pressed in the last force pass"),
-    Field("row_damaging", PARTICLES, dtype=np.bool_, feature=DAMAGE, doc="rows with a damaging bond, never screened"),
+    Field("row_damaging", PARTICLES, dtype=np.bool_, feature=DAMAGE, doc="rows with a bond still growing, never screened"),
     Field("failed", BONDS, dtype=np.bool_, feature=DAMAGE, doc="bonds that reached damage 1 in this stage"),
     Field("J_before", WITH_GHOSTS, initial=1.0, feature=DAMAGE, doc="J before this step's deformation pass"),
     Field("withheld_force", PARTICLES, (3,), feature=DAMAGE, doc="the force damage took off the bonds"),

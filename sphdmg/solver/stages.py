@@ -288,8 +288,8 @@ class DamageStage:
                 law.first, law.last, law.criterion_params, law.needs_initiation, law.growth_params, law.needs_growth,
                 law.screened, st.tension, tension_max, von_mises_max, law.pairs_once, s.upper, s.reverse, st.x,
                 s.X, s.offsets, s.neighbours, st.sigma, s.axes, st.von_mises, st.max_principal, volume_change,
-                st.bond_area, dt, st.damage, st.damaging, st.row_damaging, st.bond_state, st.failed, law.weakness,
-                law.row_weakness, law.mode_codes, st.bond_mode)
+                st.bond_area, dt, st.damage, st.damaging, st.row_damaging, st.bond_state, st.failed, self._row_failed,
+                law.weakness, law.row_weakness, law.mode_codes, st.bond_mode)
             failures += failed
             started += begun
         if started:  # only then can a particle have its first damaging bond
@@ -300,23 +300,33 @@ class DamageStage:
         self._now = st.time + dt  # the stage runs for the end of the step being taken
         if self.first_failure is None:
             self.first_failure = self._now
+        # The rows whose damage may differ from their partners': those the drivers saw a
+        # bond fail or grow in. Only a growing or a failing bond changes its damage, and
+        # every pair was equal after the last failure.
+        shared = np.flatnonzero(self._row_failed | st.row_damaging)
         # both ends of a bond must see it fail before the rules run, and see what they broke after
         if self.any_rule:
-            self._symmetrise(self._rows_to_share(), s.offsets, s.damage_partner, st.damage, st.failed)
+            self._symmetrise(shared, s.offsets, s.damage_partner, st.damage, st.failed)
             for law, visibility_bonds in zip(self.laws, self._visibility_bonds):
                 if law.rule is not None:
                     visibility_bonds(law.first, law.last, law.rule_params, s.X, s.offsets, s.neighbours, st.damage,
                                      st.failed)
-        self._symmetrise(self._rows_to_share(), s.offsets, s.damage_partner, st.damage, st.failed)
-        self.update_bond_set()
+            shared = np.union1d(shared, self._rows_failing_after(shared))  # a rule breaks bonds only there
+        self._symmetrise(shared, s.offsets, s.damage_partner, st.damage, st.failed)
+        self.update_bond_set(self._rows_failing_after(shared))
 
-    def _rows_to_share(self) -> np.ndarray:
-        """The rows whose damage may differ from their partners': those with a failed or
-        a damaging bond. Only a growing or a failing bond changes its damage, and every
-        pair was equal after the last failure."""
+    def _rows_failing_after(self, shared: np.ndarray) -> np.ndarray:
+        """The rows with a failed bond once the rows `shared` have handed their bonds'
+        flags to the partners (symmetrise): those of `shared` with one, and the rows of
+        their failed bonds' partners."""
         s, st = self.scene, self.state
-        self._rows_with(self._every_row, s.offsets, st.failed, self._row_failed)
-        return np.flatnonzero(self._row_failed | st.row_damaging)
+        failing = np.zeros(s.n, np.bool_)
+        self._rows_with(shared, s.offsets, st.failed, failing)
+        mine = np.flatnonzero(failing)
+        bonds = bonds_of(s.offsets, mine)
+        partners = s.damage_partner[bonds[st.failed[bonds]]]
+        partner_rows = np.searchsorted(s.offsets, partners[partners >= 0], side="right") - 1
+        return np.union1d(mine, partner_rows).astype(np.int64)
 
     def _rows_touching(self, lost: np.ndarray) -> np.ndarray:
         """The rows with a bond to a particle in `lost`: the lost particles' own and their
@@ -329,8 +339,9 @@ class DamageStage:
         near = s.neighbours[bonds_of(s.offsets, mine)]
         return np.union1d(mine, near[near < s.n]).astype(np.int64)
 
-    def update_bond_set(self):
-        """L^-1 and support for the particles with bonds marked in `failed`. A particle
+    def update_bond_set(self, rows: np.ndarray | None = None):
+        """L^-1 and support for the particles with bonds marked in `failed`, which lie in
+        `rows` (None: in any row). A particle
         that loses its support is debris: it leaves every bond it still has, and
         meets its old neighbours through contact; that can take others' support in
         turn, so this repeats until no particle loses it. Left bonded, debris hung on
@@ -340,7 +351,7 @@ class DamageStage:
         s, st = self.scene, self.state
         changed = np.zeros(s.n, np.bool_)  # every row whose bond set changed in this stage
         changed_now = np.zeros(s.n, np.bool_)  # those of one pass of the cascade
-        touching = None  # the rows a pass's failures can lie in; None: any row
+        touching = rows  # the rows a pass's failures can lie in; None: any row
         while True:
             if touching is None:
                 self._rows_with(self._every_row, s.offsets, st.failed, changed_now)
@@ -394,9 +405,9 @@ class DamageStage:
                 self._copy_upward(law.first, law.last, s.offsets, s.upper, s.reverse, st.bond_state)
 
     def restore(self):
-        """The rows with a damaging bond, from the restored bonds."""
+        """The rows with a bond still growing, from the restored bonds."""
         s, st = self.scene, self.state
-        self._rows_with(self._every_row, s.offsets, st.damaging, st.row_damaging)
+        self._rows_with(self._every_row, s.offsets, st.damaging & (st.damage < 1.0), st.row_damaging)
 
 
 class Integration:
