@@ -103,3 +103,22 @@ def test_the_impact_cases_coarsen_the_examples_as_their_tests_do():
             assert spacing < gap < 1.5 * spacing, name  # not touching yet: contact reaches a spacing
             x = scene.X[: scene.n][plate, 0]
             assert x.max() - x.min() + spacing == pytest.approx(SPHERE_CI_SIDE, abs=0.5 * spacing)
+
+
+def test_an_option_the_solver_stops_is_reported_unstable_and_beats_nothing(monkeypatch):
+    """The oscillating plate with hourglass 50 trips the energy guard at H/6; the case
+    must say so and go on, not end the bench with a traceback."""
+    import sphdmg.solver
+    from sphdmg.solver.guards import GuardError
+    from sphdmg.tools.bench import accuracy
+
+    def stopped(deck, **_):
+        raise GuardError("step 41680 (t = 0.401236 s): the hourglass term gave the motion 0.0169 J\nmore")
+
+    monkeypatch.setattr(sphdmg.solver, "run", stopped)
+    p = accuracy.measure("oscillating_plate", "H/6", "hourglass 50")
+    assert p.error == float("inf") and p.wall_s >= 0.0
+    assert p.stopped == "step 41680 (t = 0.401236 s): the hourglass term gave the motion 0.0169 J"
+    checks = accuracy.front_check([accuracy.Point("oscillating_plate", "H/6", "default", 0.026, 6.0), p])
+    assert checks["oscillating_plate H/6"]["on_front"] is True
+    assert checks["oscillating_plate H/6"]["excess_here"] == 0.0

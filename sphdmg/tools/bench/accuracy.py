@@ -12,10 +12,14 @@ Every run is a normal `run()` of the example deck with overrides; its wall time 
 the run's own (setup and step loop, numba's cache warm). A default is "on the
 front" when no run of the same problem is both faster and more accurate, and
 "within 10 %" when the best error reached in no more time is at most 10 % lower.
+An option the solver stops (a guard, a collapsing time step) is reported as unstable,
+with the reason, and counts as no rival: stress-testing the options is part of the case.
 """
 
 from __future__ import annotations
 
+import math
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -34,8 +38,9 @@ class Point:
     problem: str
     resolution: str
     option: str  # "default" or what was changed
-    error: float
-    wall_s: float
+    error: float  # inf when the run was stopped
+    wall_s: float  # until it was stopped
+    stopped: str | None = None  # why the solver stopped the run, if it did
 
     @property
     def default(self) -> bool:
@@ -139,10 +144,16 @@ def measure(problem: str, resolution: str, option: str) -> Point:
     """One run; a run shorter than a second is repeated and its median time kept,
     since a few milliseconds of noise would reorder the front."""
     from ...solver import run
+    from ...solver.simulation import RunError
 
     overrides = _spacing_overrides(problem, RESOLUTIONS[problem][resolution]) + OPTIONS[problem][option]
     deck = _load(problem, overrides)
-    result = run(deck, write=False, progress=False)
+    started = time.perf_counter()
+    try:
+        result = run(deck, write=False, progress=False)
+    except RunError as stop:
+        return Point(problem, resolution, option, math.inf, time.perf_counter() - started,
+                     str(stop).splitlines()[0])
     times = [result.summary["wall_time"]]
     while times[0] < 1.0 and len(times) < 5:
         times.append(run(deck, write=False, progress=False).summary["wall_time"])
@@ -178,7 +189,7 @@ def plot(points: list[Point], path: Path) -> Path:
     for ax, problem in zip(axes[0], problems):
         mine = [p for p in points if p.problem == problem]
         for option in dict.fromkeys(p.option for p in mine):
-            pts = sorted((p for p in mine if p.option == option), key=lambda p: p.wall_s)
+            pts = sorted((p for p in mine if p.option == option and p.stopped is None), key=lambda p: p.wall_s)
             style = dict(marker="o", lw=2.5, color="k", zorder=3) if option == "default" else dict(marker=".", lw=1)
             ax.loglog([p.wall_s for p in pts], [p.error for p in pts], label=option, **style)
         ax.set_title(problem)
@@ -204,7 +215,9 @@ def run_accuracy(problems: list[str], say, output_dir: Path) -> dict | None:
             for option in OPTIONS[problem]:
                 p = measure(problem, resolution, option)
                 points.append(p)
-                say(f"{problem:<18} {resolution:<14} {option:<18} {p.error:9.4f} {p.wall_s:8.2f}")
+                error = "unstable" if p.stopped else f"{p.error:9.4f}"
+                say(f"{problem:<18} {resolution:<14} {option:<18} {error:>9} {p.wall_s:8.2f}"
+                    + (f"  stopped: {p.stopped}" if p.stopped else ""))
     checks = front_check(points)
     for key, c in checks.items():
         verdict = "on the front" if c["on_front"] else f"{100 * c['excess']:.1f} % above the front"
@@ -212,4 +225,5 @@ def run_accuracy(problems: list[str], say, output_dir: Path) -> dict | None:
         say(f"  default {key}{shipped}: {verdict}; {100 * c['excess_here']:.1f} % above the best option at this resolution")
     png = plot(points, output_dir / "bench_accuracy.png")
     say(f"wrote {png}")
-    return {"points": [p.__dict__ for p in points], "defaults": checks}
+    # JSON has no infinity: a stopped run's error is null, its reason beside it
+    return {"points": [{**p.__dict__, "error": None if p.stopped else p.error} for p in points], "defaults": checks}
