@@ -141,23 +141,39 @@ def _error(problem: str, deck, result) -> float:
 
 
 def measure(problem: str, resolution: str, option: str) -> Point:
-    """One run; a run shorter than a second is repeated and its median time kept,
-    since a few milliseconds of noise would reorder the front."""
+    """One option at one resolution (`measure_resolution` with that option alone)."""
+    return measure_resolution(problem, resolution, [option])[0]
+
+
+def measure_resolution(problem: str, resolution: str, options=None) -> list[Point]:
+    """Each option (all of the problem's by default) run once for its error and time.
+    Runs shorter than a second go round again, all of them in turn, up to five times,
+    and keep their median time: a few milliseconds of noise would reorder the front,
+    and taken in turn a drift in the machine's load falls on every option alike
+    (docs/benchmarks.md, Run time against error, has what one after another cost)."""
     from ...solver import run
     from ...solver.simulation import RunError
 
-    overrides = _spacing_overrides(problem, RESOLUTIONS[problem][resolution]) + OPTIONS[problem][option]
-    deck = _load(problem, overrides)
-    started = time.perf_counter()
-    try:
-        result = run(deck, write=False, progress=False)
-    except RunError as stop:
-        return Point(problem, resolution, option, math.inf, time.perf_counter() - started,
-                     str(stop).splitlines()[0])
-    times = [result.summary["wall_time"]]
-    while times[0] < 1.0 and len(times) < 5:
-        times.append(run(deck, write=False, progress=False).summary["wall_time"])
-    return Point(problem, resolution, option, _error(problem, deck, result), float(np.median(times)))
+    decks = {option: _load(problem, _spacing_overrides(problem, RESOLUTIONS[problem][resolution])
+                           + OPTIONS[problem][option]) for option in (options or OPTIONS[problem])}
+    points, times = {}, {}
+    for option, deck in decks.items():
+        started = time.perf_counter()
+        try:
+            result = run(deck, write=False, progress=False)
+        except RunError as stop:
+            points[option] = Point(problem, resolution, option, math.inf, time.perf_counter() - started,
+                                   str(stop).splitlines()[0])
+            continue
+        points[option] = Point(problem, resolution, option, _error(problem, deck, result), 0.0)
+        times[option] = [result.summary["wall_time"]]
+    short = [option for option, t in times.items() if t[0] < 1.0]
+    for _ in range(4):
+        for option in short:
+            times[option].append(run(decks[option], write=False, progress=False).summary["wall_time"])
+    for option, t in times.items():
+        points[option].wall_s = float(np.median(t))
+    return list(points.values())
 
 
 def front_check(points: list[Point]) -> dict[str, dict]:
@@ -212,11 +228,10 @@ def run_accuracy(problems: list[str], say, output_dir: Path) -> dict | None:
     for problem in problems:
         measure(problem, next(iter(RESOLUTIONS[problem])), "default")  # load (or compile) its kernels untimed
         for resolution in RESOLUTIONS[problem]:
-            for option in OPTIONS[problem]:
-                p = measure(problem, resolution, option)
+            for p in measure_resolution(problem, resolution):
                 points.append(p)
                 error = "unstable" if p.stopped else f"{p.error:9.4f}"
-                say(f"{problem:<18} {resolution:<14} {option:<18} {error:>9} {p.wall_s:8.2f}"
+                say(f"{problem:<18} {resolution:<14} {p.option:<18} {error:>9} {p.wall_s:8.2f}"
                     + (f"  stopped: {p.stopped}" if p.stopped else ""))
     checks = front_check(points)
     for key, c in checks.items():
