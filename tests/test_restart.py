@@ -22,6 +22,8 @@ import h5py
 import numpy as np
 import pytest
 
+import sphdmg
+
 pytestmark = pytest.mark.validation  # whole runs
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
@@ -226,6 +228,32 @@ def test_a_checkpoint_from_before_a_field_existed_restarts_without_changes(tmp_p
     assert r.returncode == 2 and r.stderr.strip() == (
         f"error: --restart {out}: the deck differs from the one the checkpoint ran, in "
         f"bodies.target.damage.visibility.mode; give --restart-with-changes to go on with the new values")
+
+
+@pytest.mark.parametrize("written_with", ["another build", "no record"])
+def test_a_restart_says_when_the_checkpoint_came_from_another_build_of_the_solver(tmp_path, written_with):
+    """The version string stays while a checkout's physics changes: a ball checkpoint
+    from before a fix resumed without a word, and the energy guard stopped it 16 steps
+    later (docs/decisions.md, Restart). The restart goes on, and says so; from the same
+    build it says nothing."""
+    deck, sets = FLYER_1D
+    out = tmp_path / "short.h5"
+    assert _run(deck, sets + ["time.end=0.3 us"], out, 1).returncode == 0
+    same = subprocess.run(_command(deck, sets + ["time.end=0.4 us"], "--restart", str(out)), capture_output=True,
+                          text=True)
+    assert same.returncode == 0 and "note:" not in same.stderr, same.stderr
+    with h5py.File(tmp_path / "short.checkpoint.h5", "r+") as f:
+        if written_with == "another build":
+            f.attrs["solver_sha256"] = "0" * 64
+        else:
+            del f.attrs["solver_sha256"]
+    r = subprocess.run(_command(deck, sets + ["time.end=0.5 us"], "--restart", str(out)), capture_output=True,
+                       text=True)
+    assert r.returncode == 0, r.stderr
+    build = ("another build of the solver (its physics' source differs)" if written_with == "another build"
+             else "a solver that did not record its build")
+    assert (f"note: sphdmg {sphdmg.__version__} wrote the checkpoint with {build}; the run goes on, but where the "
+            f"physics changed its results can jump at the restart") in r.stderr.splitlines()
 
 
 def test_a_restart_after_the_last_checkpoint_keeps_the_whole_result(tmp_path):

@@ -11,6 +11,7 @@ result file damaged by the kill can be rebuilt from it.
 
     /              attrs: kind = "sphdmg checkpoint", format_version, time, step,
                    snapshots, result_file, deck (JSON), deck_sha256, written_by,
+                   solver_sha256 (solver_digest: whether the physics' code changed),
                    and the run's own attributes (solver.simulation.Simulation.checkpoint)
     /fields/<key>  the state's persistent fields (sphdmg.state), real particles' rows
     /gauges/<name>/<quantity>, /energy/<key>   the histories up to the checkpoint
@@ -81,6 +82,28 @@ class Checkpoint:
         return self.path.with_name(self.attrs["result_file"])
 
 
+# the packages whose code is the physics a checkpoint's state was computed with
+_PHYSICS = ("core", "solver", "materials", "setup")
+_solver_digest: str | None = None
+
+
+def solver_digest() -> str:
+    """SHA-256 of the source of the solver's physics (sphdmg's core, solver, materials
+    and setup, and the built-in laws' plugins): the version string stays the same while
+    a development checkout's physics changes, and a restart across such a change goes
+    on from a state the new code would not have reached."""
+    global _solver_digest
+    if _solver_digest is None:
+        package = Path(__file__).resolve().parents[1]
+        files = [f for folder in _PHYSICS for f in sorted((package / folder).rglob("*.py"))]
+        files += sorted((package.parent / "plugins").glob("*.py"))
+        digest = hashlib.sha256()
+        for f in files:
+            digest.update(f.relative_to(package.parent).as_posix().encode() + b"\0" + f.read_bytes())
+        _solver_digest = digest.hexdigest()
+    return _solver_digest
+
+
 def write_checkpoint(path, state, attrs: dict, *, snapshots: int, result_file: str, deck_json: str,
                      gauges: dict[str, dict[str, np.ndarray]], energy: dict[str, np.ndarray]) -> None:
     """Replace the checkpoint at `path` with the state's persistent fields, its clock,
@@ -90,7 +113,8 @@ def write_checkpoint(path, state, attrs: dict, *, snapshots: int, result_file: s
     with h5py.File(tmp, "w") as f:
         f.attrs.update({"kind": KIND, "format_version": FORMAT_VERSION, "time": state.time, "step": state.step,
                         "snapshots": int(snapshots), "result_file": result_file, "deck": deck_json,
-                        "deck_sha256": deck_digest(deck_json), "written_by": f"sphdmg {__version__}", **attrs})
+                        "deck_sha256": deck_digest(deck_json), "written_by": f"sphdmg {__version__}",
+                        "solver_sha256": solver_digest(), **attrs})
         fields = f.create_group("fields")
         for key, array in state.persistent().items():
             fields.create_dataset(key, data=array)

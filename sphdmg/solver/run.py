@@ -56,7 +56,7 @@ def _resume(sim: Simulation, source: Path, path: Path, deck_json: str, with_chan
     into the state, the derived ones rebuilt. Returns the checkpoint; the result file
     goes on in `path` (a copy of the source's when `path` is another file)."""
     from ..deck.diff import changed_fields
-    from ..io.checkpoint import find_checkpoint, load_checkpoint, read_checkpoint
+    from ..io.checkpoint import find_checkpoint, load_checkpoint, read_checkpoint, solver_digest
 
     try:
         checkpoint = read_checkpoint(find_checkpoint(source))
@@ -74,6 +74,13 @@ def _resume(sim: Simulation, source: Path, path: Path, deck_json: str, with_chan
     print(f"resuming {result_file.name} from step {checkpoint.step}, t = {checkpoint.time:.6g} s "
           f"(snapshot {checkpoint.snapshots - 1})" + (f"; changed: {', '.join(changed)}" if changed else ""),
           file=stream)
+    written_with = checkpoint.attrs.get("solver_sha256")
+    if written_with != solver_digest():
+        print(f"note: {checkpoint.attrs.get('written_by', 'sphdmg')} wrote the checkpoint with "
+              + ("another build of the solver (its physics' source differs)" if written_with else
+                 "a solver that did not record its build")
+              + "; the run goes on, but where the physics changed its results can jump at the restart",
+              file=stream)
     return checkpoint
 
 
