@@ -21,8 +21,8 @@ from numba import prange
 from sphdmg._jit import jit
 from sphdmg.core.damage import (NEED_AREA, NEED_MATERIAL_DIRECTION, NEED_MATERIAL_STRESS, NEED_MAX_PRINCIPAL,
                                 NEED_STRETCH, NEED_TRACTION, NEED_VOLUME_INCREMENT, NEED_VON_MISES, NEIGHBOUR_BOUNDED,
-                                Q_SIZE, SCREEN_BELOW, STRESS_SLOTS, material_direction, material_stress, own_material_stress,
-                                single_mode, stretch, traction)
+                                Q_SIZE, SCREEN_BELOW, STRESS_SLOTS, material_direction, material_stress,
+                                own_material_stress, single_mode, stretch, traction)
 from sphdmg.hookspecs import Q
 
 
@@ -48,7 +48,7 @@ def damage_bonds(first, last, p_init, needs_initiation, p_grow, needs_growth, sc
     `row_damaging[i]` whether one is still growing, for every row the loop visits.
     A bond not yet damaging pays only for what the criterion reads; a damaging
     one only for what the growth law reads (the needs are core.damage.NEED_ bits).
-    `screened`: a row without damaging bonds (`row_damaging`) is skipped when the
+    `screened`: a row without a bond still growing (`row_damaging`) is skipped when the
     criterion stays below 1 at the bounds of core.damage.SCREENABLE, from `tension`
     (core.damage.tension_bounds) and the particles' von Mises stress (their largest in
     the scene, `tension_max` and `von_mises_max`, and where that lets the row through,

@@ -150,7 +150,8 @@ def measure_resolution(problem: str, resolution: str, options=None) -> list[Poin
     Runs shorter than a second go round again, all of them in turn, up to five times,
     and keep their median time: a few milliseconds of noise would reorder the front,
     and taken in turn a drift in the machine's load falls on every option alike
-    (docs/benchmarks.md, Run time against error, has what one after another cost)."""
+    (docs/benchmarks.md, Run time against error, round five, has what timing them one
+    after another did to a verdict)."""
     from ...solver import run
     from ...solver.simulation import RunError
 
