@@ -32,7 +32,7 @@ NEEDS = ("traction", "von_mises", "max_principal", "material_stress", "material_
 # T_ij and the mean largest principal stress are at most 1/2 (t_i + max_j t_j), with t
 # a bound of the largest principal stress (tension_bounds); the mean von Mises stress
 # at most 1/2 (vm_i + max_j vm_j). A monotone criterion below 1 there cannot initiate
-# any bond of i, and the driver skips the row unless a bond of it is damaging already.
+# any bond of i, and the driver skips the row unless a bond of it is still growing.
 SCREENABLE = frozenset({"traction", "max_principal", "von_mises"})
 # Their masks: a row the bound at the scene's largest values lets through is bounded
 # again at the largest of its own neighbours'.
