@@ -78,3 +78,24 @@ def test_a_body_gauge_of_no_body_names_its_field(tmp_path, capsys):
     assert cli.main(["validate", str(path)]) == 2
     assert capsys.readouterr().err == (f"invalid deck {path}:\n"
                                        "  gauges.ball.body: unknown body 'sphere'; defined: plate, ball\n")
+
+
+@pytest.mark.parametrize("record, line", [
+    # a body, no position and the force: a body gauge that lost its type
+    (["force_z", "velocity_z"], "gauges.ball.type: required field is missing"),
+    # what a particle gauge records too: a particle gauge that lost its position
+    (["velocity_z"], "gauges.ball.at: required field is missing"),
+])
+def test_a_gauge_without_its_type_is_told_what_it_lacks(tmp_path, capsys, record, line):
+    """Found by the slow lane's mutated decks: without its type a body gauge was read as a
+    particle gauge, and the messages named `at` and every quantity but the missing type."""
+    from sphdmg import cli
+
+    d = bouncing_ball()
+    del d["gauges"]["ball"]["type"]
+    d["gauges"]["ball"]["record"] = record
+    d["output"] = {"file": str(tmp_path / "out.h5")}
+    path = tmp_path / "deck.json"
+    path.write_text(json.dumps(d))
+    assert cli.main(["validate", str(path)]) == 2
+    assert capsys.readouterr().err == f"invalid deck {path}:\n  {line}\n"

@@ -10,7 +10,7 @@ error can name the exact path of the field at fault.
 from __future__ import annotations
 
 import math
-from typing import Annotated, Literal, Union
+from typing import Annotated, Literal, Union, get_args
 
 import numpy as np
 from pydantic import (
@@ -469,11 +469,23 @@ def _gauge_kind(value):
     if isinstance(value, BaseModel):
         return value.type
     if isinstance(value, dict):
-        # a gauge with a grip and no body is a load cell that lost its `type`: say that,
-        # not that a particle gauge lacks a body and a position
-        default = "load_cell" if "boundary" in value and "body" not in value else "particle"
+        # a gauge with a grip and no body is a load cell that lost its `type`, and one with
+        # a body, no position and a quantity only a whole body has (its force or position)
+        # a body gauge: say that, not that a particle gauge lacks a body or a position and
+        # cannot record what it was asked to
+        default = "particle"
+        if "boundary" in value and "body" not in value:
+            default = "load_cell"
+        elif "body" in value and "at" not in value and _records_a_body_quantity(value.get("record")):
+            default = "body"
         return value.get("type", default)
     return None
+
+
+def _records_a_body_quantity(record) -> bool:
+    # tuples, not sets: a mutated deck's record may hold lists or objects, which do not hash
+    only_a_body = tuple(q for q in get_args(BodyQuantity) if q not in get_args(GaugeQuantity))
+    return isinstance(record, list) and any(isinstance(q, str) and q in only_a_body for q in record)
 
 
 AnyGauge = Annotated[
