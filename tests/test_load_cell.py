@@ -175,6 +175,9 @@ BAD = [
     ("area_without_length", dict(**{"gauges.fixed.length": None}),
      "gauges.fixed.length: required with area: the stress-strain curve needs both the section area and the "
      "gauge length"),
+    # the slow lane's mutated decks found this one ending in a traceback (KeyError 'gt')
+    ("zero_area", dict(**{"gauges.fixed.area": 0.0}),
+     "gauges.fixed.area: expected a finite area greater than 0, got 0.0"),
     ("area_in_metres", dict(**{"gauges.fixed.area": "5 mm"}),
      "gauges.fixed.area: '5 mm' has the dimension of length (m), expected area (m^2)"),
     ("particle_quantity", dict(**{"gauges.fixed.record": ["stress_xx"]}),

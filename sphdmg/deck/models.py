@@ -418,7 +418,7 @@ def _positive_area(value):
     except UnitError as exc:
         raise PydanticCustomError("quantity", str(exc)) from None
     if not (math.isfinite(number) and number > 0):
-        raise PydanticCustomError("greater_than", "expected a finite area greater than 0, got {value}", {"value": value})
+        raise PydanticCustomError("positive_area", "expected a finite area greater than 0, got {value}", {"value": value})
     return number
 
 
