@@ -482,10 +482,13 @@ def _gauge_kind(value):
     return None
 
 
+# what a body gauge records and a particle gauge cannot
+_ONLY_A_BODY = frozenset(get_args(BodyQuantity)) - frozenset(get_args(GaugeQuantity))
+
+
 def _records_a_body_quantity(record) -> bool:
-    # tuples, not sets: a mutated deck's record may hold lists or objects, which do not hash
-    only_a_body = tuple(q for q in get_args(BodyQuantity) if q not in get_args(GaugeQuantity))
-    return isinstance(record, list) and any(isinstance(q, str) and q in only_a_body for q in record)
+    # strings only: a mutated deck's record may hold lists or objects, which do not hash
+    return isinstance(record, list) and any(isinstance(q, str) and q in _ONLY_A_BODY for q in record)
 
 
 AnyGauge = Annotated[

@@ -351,13 +351,10 @@ class DamageStage:
         s, st = self.scene, self.state
         changed = np.zeros(s.n, np.bool_)  # every row whose bond set changed in this stage
         changed_now = np.zeros(s.n, np.bool_)  # those of one pass of the cascade
-        touching = rows  # the rows a pass's failures can lie in; None: any row
+        touching = self._every_row if rows is None else rows  # the rows a pass's failures can lie in
         while True:
-            if touching is None:
-                self._rows_with(self._every_row, s.offsets, st.failed, changed_now)
-            else:
-                changed_now[:] = False
-                self._rows_with(touching, s.offsets, st.failed, changed_now)
+            changed_now[:] = False
+            self._rows_with(touching, s.offsets, st.failed, changed_now)
             changed |= changed_now
             rows = np.flatnonzero(changed_now)
             self._record_rest_lengths(rows, s.offsets, s.neighbours, st.x, st.failed, st.contact_rest)
