@@ -192,9 +192,11 @@ def damage_bonds(first, last, p_init, needs_initiation, p_grow, needs_growth, sc
 
 
 @jit(parallel=True)
-def visibility_bonds(first, last, params, X, offsets, neighbours, damage, failed):
-    """Lets the rule break more bonds of each particle that has a newly failed bond."""
-    for i in prange(first, last):
+def visibility_bonds(rows, params, X, offsets, neighbours, damage, failed):
+    """Lets the rule break more bonds of each particle of `rows` that has a newly failed
+    bond (a row writes only its own bonds, so their order does not matter)."""
+    for q in prange(len(rows)):
+        i = rows[q]
         start, stop = offsets[i], offsets[i + 1]
         fresh = False
         for k in range(start, stop):

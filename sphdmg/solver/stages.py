@@ -259,11 +259,10 @@ class DamageStage:
         """Compile what the first crack runs now, on empty ranges, so that neither the
         step's profile nor the progress estimate stalls there."""
         s, st = self.scene, self.state
+        no_rows = np.zeros(0, np.int64)
         for law, visibility_bonds in zip(self.laws, self._visibility_bonds):
             if law.rule is not None:
-                visibility_bonds(law.first, law.first, law.rule_params, s.X, s.offsets, s.neighbours, st.damage,
-                                 st.failed)
-        no_rows = np.zeros(0, np.int64)
+                visibility_bonds(no_rows, law.rule_params, s.X, s.offsets, s.neighbours, st.damage, st.failed)
         self._symmetrise(no_rows, s.offsets, s.damage_partner, st.damage, st.failed)
         self._rows_with(no_rows, s.offsets, st.failed, np.zeros(s.n, np.bool_))
         self._detach(no_rows, s.offsets, s.neighbours, np.zeros(s.n, np.bool_), st.damage, st.failed)
@@ -307,10 +306,11 @@ class DamageStage:
         # both ends of a bond must see it fail before the rules run, and see what they broke after
         if self.any_rule:
             self._symmetrise(shared, s.offsets, s.damage_partner, st.damage, st.failed)
+            failing = self._rows_failing_after(shared)
             for law, visibility_bonds in zip(self.laws, self._visibility_bonds):
                 if law.rule is not None:
-                    visibility_bonds(law.first, law.last, law.rule_params, s.X, s.offsets, s.neighbours, st.damage,
-                                     st.failed)
+                    rows = failing[(failing >= law.first) & (failing < law.last)]
+                    visibility_bonds(rows, law.rule_params, s.X, s.offsets, s.neighbours, st.damage, st.failed)
             shared = np.union1d(shared, self._rows_failing_after(shared))  # a rule breaks bonds only there
         self._symmetrise(shared, s.offsets, s.damage_partner, st.damage, st.failed)
         self.update_bond_set(self._rows_failing_after(shared))
