@@ -12,11 +12,10 @@ Both run to their end with momentum and energy conserved and no particle faster 
 three times the impact speed (issue 18's bounds: energy within 3 %, momentum within
 0.5 %, less than 0.1 % of the mass faster)."""
 
-import numpy as np
 import pytest
 
 from conftest import EXAMPLES, deck_from
-from sphdmg.solver import Simulation
+from impact_watch import watch_impact
 from sphdmg.tools.bench.speed import impact_deck
 
 pytestmark = pytest.mark.validation  # the lanes: tests/conftest.py
@@ -39,29 +38,14 @@ def impact(deck, impact_speed: float = IMPACT_SPEED, projectile: str = "ball") -
     """Every 10 steps: the energy balance, the momentum along the impact axis, and the
     mass moving faster than three times the impact speed, each at its worst; the
     projectile's mean velocity along the axis at the end."""
-    sim = Simulation(deck)
+    watched = watch_impact(deck, impact_speed, projectile)
+    sim = watched.sim
     s, st, n = sim.scene, sim.state, sim.scene.n
     hitting = s.body[:n] == s.body_names.index(projectile)
-
-    def balance():
-        ledger = sim.measure_energy()
-        return ledger.total - ledger.boundary_work
-
-    e0, p0 = balance(), float(s.mass @ st.v[:n, 2])
-    worst = {"energy": 0.0, "momentum": 0.0, "fast_mass": 0.0}
-    while sim.time < deck.time.end * (1 - 1e-9):
-        sim.step(min(sim.stable_dt(), deck.time.end - sim.time))
-        if sim.step_count % 10:
-            continue
-        assert np.isfinite(st.v[:n]).all() and np.isfinite(st.x[:n]).all(), f"not finite at {sim.time:.3e} s"
-        speed = np.linalg.norm(st.v[:n], axis=1)
-        worst["energy"] = max(worst["energy"], abs(balance() / e0 - 1))
-        worst["momentum"] = max(worst["momentum"], abs(float(s.mass @ st.v[:n, 2]) / p0 - 1))
-        worst["fast_mass"] = max(worst["fast_mass"], float(s.mass[speed > 3 * impact_speed].sum() / s.mass.sum()))
     ledger = sim.measure_energy()
     projectile_velocity = float(s.mass[:n][hitting] @ st.v[:n][hitting, 2] / s.mass[:n][hitting].sum())
-    return {**worst, "time": sim.time, "fracture": ledger.fracture / e0, "broken": int((st.damage >= 1).sum()),
-            "projectile_velocity": projectile_velocity}
+    return {**watched.worst, "time": sim.time, "fracture": ledger.fracture / watched.initial_energy,
+            "broken": int((st.damage >= 1).sum()), "projectile_velocity": projectile_velocity}
 
 
 @pytest.mark.parametrize("layers", [

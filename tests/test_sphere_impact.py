@@ -16,10 +16,10 @@ import numpy as np
 import pytest
 
 from conftest import EXAMPLES, deck_from
+from impact_watch import watch_impact
 from sphdmg.analysis.laminate_impact import (angle_between_directions, contact_pulse, face_damage_area,
                                              interface_delamination, passed_through, principal_direction)
-from sphdmg.io.recorder import body_gauge_value, broken_pairs, load_cell_value, mean_damage
-from sphdmg.solver import Simulation
+from sphdmg.io.recorder import broken_pairs, mean_damage
 from sphdmg.tools.bench.speed import SPHERE_CI_SIDE, panel_cut_to
 
 pytestmark = pytest.mark.validation  # whole runs
@@ -34,45 +34,11 @@ def sphere_on_panel(side: float, end: str):
 
 
 def run_with_checks(deck):
-    """Runs the deck; returns the simulation, the sphere's body gauge (its contact force
-    and velocity along z) every step, and the worst energy imbalance, momentum imbalance
-    and mass fraction of particles faster than 3x the impact speed. The clamps' impulse
-    is integrated from their load cells, as the recorder reads them."""
-    sim = Simulation(deck)
-    s = sim.scene
-    gauges = {g.name: g for g in s.gauges}
-    sphere, clamps = gauges["sphere"], [g for name, g in gauges.items() if name.startswith("clamp")]
-    force_k, velocity_k = sphere.record.index("force_z"), sphere.record.index("velocity_z")
-    mass = s.mass[: s.n]
-
-    def balance():
-        ledger = sim.measure_energy()
-        return ledger.total - ledger.boundary_work
-
-    def clamp_force():  # what the clamps apply to the panel along z
-        return sum(load_cell_value(sim.state, g, g.record.index("force_z")) for g in clamps)
-
-    e0 = balance()
-    p0 = mass @ sim.state.v[: s.n, 2]
-    t_prev, clamp_prev, impulse = 0.0, clamp_force(), 0.0
-    history = {"time": [0.0], "force": [0.0], "velocity": [-SPEED]}
-    worst = {"energy": 0.0, "momentum": 0.0, "fast_mass": 0.0}
-    while sim.time < deck.time.end * (1 - 1e-9):
-        sim.step(min(sim.stable_dt(), deck.time.end - sim.time))
-        v = sim.state.v[: s.n]
-        assert np.isfinite(v).all(), f"NaN at {sim.time:.3g} s"
-        clamp_now = clamp_force()
-        impulse += 0.5 * (clamp_now + clamp_prev) * (sim.time - t_prev)
-        t_prev, clamp_prev = sim.time, clamp_now
-        if sim.step_count % 10 == 0:
-            worst["energy"] = max(worst["energy"], abs(balance() / e0 - 1))
-        worst["momentum"] = max(worst["momentum"], abs(mass @ v[:, 2] - p0 - impulse) / abs(p0))
-        fast = np.linalg.norm(v, axis=1) > 3 * SPEED
-        worst["fast_mass"] = max(worst["fast_mass"], mass[fast].sum() / mass.sum())
-        history["time"].append(sim.time)
-        history["force"].append(body_gauge_value(sim.state, s, sphere, force_k))
-        history["velocity"].append(body_gauge_value(sim.state, s, sphere, velocity_k))
-    return sim, {k: np.array(v) for k, v in history.items()}, worst
+    """The simulation at the end, the sphere's body gauge every step (its contact force
+    and velocity along z) and each check's worst, taken every step (the energy balance
+    every 10)."""
+    watched = watch_impact(deck, SPEED, "sphere", every=1)
+    return watched.sim, watched.history, watched.worst
 
 
 def test_the_coarse_sphere_impact_keeps_energy_and_momentum_and_no_particle_runs_away():
