@@ -415,12 +415,12 @@ def test_the_stage_visits_only_the_rows_a_failure_can_change(scene):
         calls["detach"] += 1
         return count
 
-    def checked_update(rows):
+    def checked_update(rows, reweighted=None):
         failing = np.zeros(s.n, bool)
         stage._rows_with(np.arange(s.n), s.offsets, sim.state.failed, failing)
         assert np.isin(np.flatnonzero(failing), rows).all()
         calls["update"] += 1
-        update(rows)
+        update(rows, reweighted)
 
     stage._symmetrise, stage._detach, stage.update_bond_set = checked_share, checked_detach, checked_update
     while sim.time < end:

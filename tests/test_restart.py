@@ -163,6 +163,16 @@ def test_a_run_killed_twice_restarts_to_the_bit(tmp_path):
     assert not failures, failures
 
 
+def test_a_run_whose_f_and_l_weight_the_damage_restarts_to_the_bit(tmp_path):
+    """With `kinematics: damaged` each step rebuilds the L^-1 of the rows whose damage
+    grew; a restart rebuilds every L^-1 from the restored damage, which must give the
+    same. The 1D flyer plate's Cochran-Banner growth is gradual, so its spall zone
+    reweights rows in most steps."""
+    deck, sets = FLYER_1D
+    failures, _ = _trials((deck, sets + ["bodies.target.damage.kinematics=damaged", "time.end=7 us"]), 1, 2, tmp_path)
+    assert not failures, failures
+
+
 def test_an_interrupted_run_goes_on_to_the_bit_and_says_how(tmp_path):
     """SIGINT stops the run at the end of a step: it keeps that state, prints the command
     that goes on from it, and the restart gives the run that was not stopped."""

@@ -30,15 +30,15 @@ def _add_outer(A, u0, u1, u2, g0, g1, g2):
 
 
 @jit(inline=True)
-def _bond_sums(x, v, X, volume, offsets, neighbours, damage, gradient_weight, i, with_rate):
-    """sum_j (x_j - x_i) (x) V_j grad W_ij over the intact bonds of row i, and the
-    same with v when `with_rate` (zero otherwise)."""
+def _bond_sums(x, v, X, volume, offsets, neighbours, damage, weighted, gradient_weight, i, with_rate):
+    """sum_j (x_j - x_i) (x) (1 - weighted w_ij) V_j grad W_ij over the intact bonds of
+    row i, and the same with v when `with_rate` (zero otherwise)."""
     Fx = Fv = ZERO_3X3
     for k in range(offsets[i], offsets[i + 1]):
         if damage[k] >= 1.0:
             continue
         j = neighbours[k]
-        s = volume[j] * gradient_weight[k]
+        s = volume[j] * gradient_weight[k] * (1.0 - weighted * damage[k])
         g0, g1, g2 = s * (X[j, 0] - X[i, 0]), s * (X[j, 1] - X[i, 1]), s * (X[j, 2] - X[i, 2])
         Fx = _add_outer(Fx, x[j, 0] - x[i, 0], x[j, 1] - x[i, 1], x[j, 2] - x[i, 2], g0, g1, g2)
         if with_rate:
@@ -60,7 +60,8 @@ CHUNK = 64
 
 
 @jit(parallel=True)
-def deformation_and_stress(x, v, X, volume, offsets, neighbours, damage, gradient_weight, dim, n, dt, Linv, supported,
+def deformation_and_stress(x, v, X, volume, offsets, neighbours, damage, kinematic_damage, gradient_weight, dim, n, dt,
+                           Linv, supported,
                            material, model, stiffness, params, axes, rate_from_velocities,
                            F, J, M, sigma, deviator, state, stored_energy, sound_speed, need_rate, rows):
     """F_i (and its rate when a rate-form material needs it), J_i, Cauchy sigma_i,
@@ -90,11 +91,13 @@ def deformation_and_stress(x, v, X, volume, offsets, neighbours, damage, gradien
             # two inlined copies of one loop, each with `with_rate` fixed: one loop that
             # tests it inside ran the plain sum 6 % slower
             if sum_velocities:
-                Fx, Fv = _bond_sums(x, v, X, volume, offsets, neighbours, damage, gradient_weight, i, True)
+                Fx, Fv = _bond_sums(x, v, X, volume, offsets, neighbours, damage, kinematic_damage[i], gradient_weight,
+                                    i, True)
                 _store(Fv, Fr)
                 matmul3_bt(Fr, Linv[i], Fdot)
             else:
-                Fx, Fv = _bond_sums(x, v, X, volume, offsets, neighbours, damage, gradient_weight, i, False)
+                Fx, Fv = _bond_sums(x, v, X, volume, offsets, neighbours, damage, kinematic_damage[i], gradient_weight,
+                                    i, False)
             rate_from_velocities[i] = False
             _store(Fx, Fr)
             matmul3_bt(Fr, Linv[i], Fnew)

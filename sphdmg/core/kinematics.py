@@ -32,12 +32,15 @@ MIN_EIGENVALUE = 0.1
 
 
 @jit(parallel=True)
-def correction(X, volume, offsets, neighbours, damage, gradient_weight, dim, n, Linv, supported, rows):
-    """Linv_i = (sum_j V_j grad W_ij (x) X_ji)^-1 over intact bonds, for the real
-    particles flagged in `rows` (those whose bond set changed)."""
+def correction(X, volume, offsets, neighbours, damage, kinematic_damage, gradient_weight, dim, n, Linv, supported,
+               rows):
+    """Linv_i = (sum_j (1 - c_i w_ij) V_j grad W_ij (x) X_ji)^-1 over intact bonds, for
+    the real particles flagged in `rows` (those whose bond set or bond weights changed);
+    c_i = kinematic_damage[i], 0 unless the body's F and L weight a bond by its damage."""
     for i in prange(n):
         if not rows[i]:
             continue
+        weighted = kinematic_damage[i]
         L = np.zeros((3, 3))
         intact = 0
         for k in range(offsets[i], offsets[i + 1]):
@@ -46,7 +49,7 @@ def correction(X, volume, offsets, neighbours, damage, gradient_weight, dim, n, 
             intact += 1
             j = neighbours[k]
             d0, d1, d2 = X[j, 0] - X[i, 0], X[j, 1] - X[i, 1], X[j, 2] - X[i, 2]
-            s = volume[j] * gradient_weight[k]
+            s = volume[j] * gradient_weight[k] * (1.0 - weighted * damage[k])
             g = (s * d0, s * d1, s * d2)
             for a in range(3):
                 L[a, 0] += g[a] * d0

@@ -78,6 +78,11 @@ def _deck_model(key, registry: Registry) -> type[m.Deck]:
     fields["growth_while"] = (Literal["initiated", "loaded"], Field("initiated", description=(
         "initiated: a bond's damage grows in every step once its criterion has held; loaded: only in the steps "
         "in which the criterion holds (Cochran-Banner's opening 'loaded above the spall strength')")))
+    fields["kinematics"] = (Literal["intact", "damaged"], Field("intact", description=(
+        "intact: F and L count a damaging bond whole and only its force is scaled by 1 - w, as the paper's eq. 18; "
+        "damaged: F and L weight it by 1 - w as well, so that the forces are the gradient of the stored energy and "
+        "a partly damaged bond cannot pump energy (docs/decisions.md, Damage: Gradual growth that cannot pump). "
+        "The same for immediate growth")))
     damage = create_model("Damage", __base__=m.Model,
                           __doc__="Damage on the bonds of a body (docs/architecture.md §4).", **fields)
     body = create_model("Body", __base__=m.Body,

@@ -86,6 +86,16 @@ def weibull_scale(modulus: float) -> float:
     return 1.0 / math.gamma(1.0 + 1.0 / modulus)
 
 
+def kinematic_damage(deck, body_id, names, ghost_source) -> np.ndarray:
+    """1 for each particle (ghosts: their image's) of a body whose damage block weights F
+    and L by its bonds' damage (`kinematics: damaged`), else 0: F and L weight bond k of
+    row i by 1 - kinematic_damage[i] * damage[k]."""
+    weighted = [b for b, name in enumerate(names)
+                if getattr(getattr(deck.bodies[name], "damage", None), "kinematics", "intact") == "damaged"]
+    real = np.isin(body_id, weighted).astype(np.float64)
+    return np.concatenate([real, real[ghost_source]])
+
+
 def strength_factors(deck, X, body_id, names, ghost_source) -> np.ndarray:
     """Each particle's strength factor f (ghosts: their image's), or an empty array when
     no body has weak spots or scatter. f is the product of the factors of the weak spots

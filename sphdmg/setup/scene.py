@@ -20,7 +20,7 @@ from ..materials import models as material_models
 from . import geometry as geo
 from .neighbours import damage_partners, reference_bonds, pair_slabs, reverse_bonds
 from .surface import SurfaceOperator, surface_operator
-from .laws import failure_mode_names, strength_factors
+from .laws import failure_mode_names, kinematic_damage, strength_factors
 
 SPRING_SAFETY = 0.5  # fraction of 2 / omega of a penalty spring taken as its time-step bound
 
@@ -95,6 +95,9 @@ class Scene:
     # empty when no body has weak spots or scatter; and the names of the failure modes the run records, 1-based
     strength: np.ndarray = field(default_factory=lambda: np.zeros(0))
     failure_modes: tuple = ()
+    # 1 for the particles (and ghosts) of bodies whose F and L weight a bond by its damage
+    # (the damage block's `kinematics: damaged`), else 0 (setup.laws.kinematic_damage)
+    kinematic_damage: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     @property
     def n_total(self) -> int:
@@ -237,7 +240,8 @@ def build_scene(deck: m.Deck) -> Scene:
                  ghost_source=ghost_source, ghost_R=ghost_R, ghost_t=ghost_t,
                  constraint_index=ci, constraint_mask=cm, constraint_value=cv, gauges=gauges, **contact, surface=surface,
                  strength=strength_factors(deck, X[:n], body_id[:n], names, ghost_source),
-                 failure_modes=failure_mode_names(deck))
+                 failure_modes=failure_mode_names(deck),
+                 kinematic_damage=kinematic_damage(deck, body_id[:n], names, ghost_source))
 
 
 def _plies(deck: m.Deck, names, X, body_id, n, ghost_source) -> np.ndarray:

@@ -73,8 +73,8 @@ class Correction:
         """For the particles in `rows` (default: all)."""
         s, st = self.scene, self.state
         rows = np.ones(s.n, np.bool_) if rows is None else rows
-        self._correction(s.X, s.volume, s.offsets, s.neighbours, st.damage, s.gradient_weight, s.dim, s.n, st.Linv,
-                         st.supported, rows)
+        self._correction(s.X, s.volume, s.offsets, s.neighbours, st.damage, s.kinematic_damage, s.gradient_weight,
+                         s.dim, s.n, st.Linv, st.supported, rows)
         st.rate_from_velocities |= rows
         if self.ghosts.active:
             self.ghosts.correction()
@@ -106,8 +106,9 @@ class DeformationAndStress:
 
     def run(self, dt: float):
         s, st = self.scene, self.state
-        self._kernel(st.x, st.v, s.X, s.volume, s.offsets, s.neighbours, st.damage, s.gradient_weight, s.dim, s.n, dt,
-                     st.Linv, st.supported, s.material, s.model, s.stiffness, s.params, s.axes,
+        self._kernel(st.x, st.v, s.X, s.volume, s.offsets, s.neighbours, st.damage, s.kinematic_damage,
+                     s.gradient_weight, s.dim, s.n, dt, st.Linv, st.supported, s.material, s.model, s.stiffness,
+                     s.params, s.axes,
                      *(getattr(st, name) for name in self.WRITES), self.need_rate, self.EVERY_ROW)
 
     def stored_energy_now(self, rows: np.ndarray) -> np.ndarray:
@@ -121,8 +122,9 @@ class DeformationAndStress:
         rows = np.ascontiguousarray(rows, np.int64)
         for name, copy in self._scratch.items():
             copy[rows] = getattr(st, name)[rows]  # a material's update may read what it wrote last, in its row
-        self._kernel(st.x, st.v, s.X, s.volume, s.offsets, s.neighbours, st.damage, s.gradient_weight, s.dim, s.n,
-                     0.0, st.Linv, st.supported, s.material, s.model, s.stiffness, s.params, s.axes,
+        self._kernel(st.x, st.v, s.X, s.volume, s.offsets, s.neighbours, st.damage, s.kinematic_damage,
+                     s.gradient_weight, s.dim, s.n, 0.0, st.Linv, st.supported, s.material, s.model, s.stiffness,
+                     s.params, s.axes,
                      *self._scratch.values(), self.need_rate, rows)
         return self._scratch["stored_energy"][rows]
 
@@ -218,6 +220,11 @@ class BondForces:
         self.viscosity = (params.viscosity_linear, params.viscosity_quadratic)
         # the force pass reads the other copy of a bond only where it can differ (core.damage.ONE_SIDED)
         self.pair_reverse = pair_reverse
+        # where F and L weight a bond by its damage the forces are the stored energy's
+        # gradient and nothing is withheld: the damage's work is what the damage stage
+        # books when it reweights (bonds join particles of one body, so a row is its bonds)
+        weighted = scene.kinematic_damage[: scene.n] > 0.0
+        self._weighted_rows = np.flatnonzero(weighted if len(state.withheld_force) else weighted[:0])
 
     def run(self):
         s, st = self.scene, self.state
@@ -225,6 +232,8 @@ class BondForces:
                      self.pair_reverse, s.slab_width, st.damage, s.gradient_weight, s.hourglass_weight, s.h, s.dim,
                      s.n, st.M, st.F, st.supported, s.hourglass_modulus, self.hourglass_coefficient, *self.viscosity,
                      st.force, st.hourglass_force, st.viscous_heat, st.withheld_force)
+        if len(self._weighted_rows):
+            st.withheld_force[self._weighted_rows] = 0.0
 
 
 class DamageStage:
@@ -254,6 +263,9 @@ class DamageStage:
         self._copy_upward = b.copy_upward
         self._first_modes = b.build(first_modes)
         self._record_rest_lengths = b.record_rest_lengths
+        # the real particles whose F and L weight a bond by its damage (`kinematics: damaged`)
+        self._weighted = scene.kinematic_damage[: scene.n] > 0.0
+        self._any_weighted = bool(self._weighted.any())
 
     def compile_first_crack(self):
         """Compile what the first crack runs now, on empty ranges, so that neither the
@@ -294,17 +306,23 @@ class DamageStage:
         if started:  # only then can a particle have its first damaging bond
             for law in self.laws:
                 self._first_modes(law.first, law.last, s.offsets, st.bond_mode, st.failure_mode)
-        if not failures:
+        # a bond that grows where F and L weight it by its damage changes them in every step
+        regrown = self._any_weighted and bool((st.row_damaging & self._weighted).any())
+        if not failures and not regrown:
             return
         self._now = st.time + dt  # the stage runs for the end of the step being taken
-        if self.first_failure is None:
+        if failures and self.first_failure is None:
             self.first_failure = self._now
         # The rows whose damage may differ from their partners': those the drivers saw a
         # bond fail or grow in. Only a growing or a failing bond changes its damage, and
-        # every pair was equal after the last failure.
-        shared = np.flatnonzero(self._row_failed | st.row_damaging)
+        # every pair was equal after the last failure (or, where F and L weight the bonds,
+        # after the last step). Without a failure, only the weighted rows.
+        if failures:
+            shared = np.flatnonzero(self._row_failed | st.row_damaging)
+        else:
+            shared = np.flatnonzero(st.row_damaging & self._weighted)
         # both ends of a bond must see it fail before the rules run, and see what they broke after
-        if self.any_rule:
+        if failures and self.any_rule:
             self._symmetrise(shared, s.offsets, s.damage_partner, st.damage, st.failed)
             failing = self._rows_failing_after(shared)
             for law, visibility_bonds in zip(self.laws, self._visibility_bonds):
@@ -313,7 +331,8 @@ class DamageStage:
                     visibility_bonds(rows, law.rule_params, s.X, s.offsets, s.neighbours, st.damage, st.failed)
             shared = np.union1d(shared, self._rows_failing_after(shared))  # a rule breaks bonds only there
         self._symmetrise(shared, s.offsets, s.damage_partner, st.damage, st.failed)
-        self.update_bond_set(self._rows_failing_after(shared))
+        reweighted = self._rows_regrown(shared) if regrown else None
+        self.update_bond_set(self._rows_failing_after(shared), reweighted)
 
     def _rows_failing_after(self, shared: np.ndarray) -> np.ndarray:
         """The rows with a failed bond once the rows `shared` have handed their bonds'
@@ -324,9 +343,25 @@ class DamageStage:
         self._rows_with(shared, s.offsets, st.failed, failing)
         mine = np.flatnonzero(failing)
         bonds = bonds_of(s.offsets, mine)
-        partners = s.damage_partner[bonds[st.failed[bonds]]]
-        partner_rows = np.searchsorted(s.offsets, partners[partners >= 0], side="right") - 1
-        return np.union1d(mine, partner_rows).astype(np.int64)
+        return np.union1d(mine, self._partner_rows(bonds[st.failed[bonds]])).astype(np.int64)
+
+    def _rows_regrown(self, shared: np.ndarray) -> np.ndarray:
+        """Flags the weighted rows whose bonds' damage grew, once `shared` has handed it
+        to the partners: those of `shared` with a bond still growing, and the rows of
+        those bonds' partners."""
+        s, st = self.scene, self.state
+        mine = shared[st.row_damaging[shared] & self._weighted[shared]]
+        bonds = bonds_of(s.offsets, mine)
+        regrown = np.zeros(s.n, np.bool_)
+        regrown[mine] = True
+        regrown[self._partner_rows(bonds[st.damaging[bonds] & (st.damage[bonds] < 1.0)])] = True
+        return regrown
+
+    def _partner_rows(self, bonds: np.ndarray) -> np.ndarray:
+        """The rows of the real partners of `bonds`."""
+        s = self.scene
+        partners = s.damage_partner[bonds]
+        return np.searchsorted(s.offsets, partners[partners >= 0], side="right") - 1
 
     def _rows_touching(self, lost: np.ndarray) -> np.ndarray:
         """The rows with a bond to a particle in `lost`: the lost particles' own and their
@@ -339,9 +374,10 @@ class DamageStage:
         near = s.neighbours[bonds_of(s.offsets, mine)]
         return np.union1d(mine, near[near < s.n]).astype(np.int64)
 
-    def update_bond_set(self, rows: np.ndarray | None = None):
+    def update_bond_set(self, rows: np.ndarray | None = None, reweighted: np.ndarray | None = None):
         """L^-1 and support for the particles with bonds marked in `failed`, which lie in
-        `rows` (None: in any row). A particle
+        `rows` (None: in any row), and for those flagged in `reweighted` (rows whose F and
+        L weight their bonds by a damage that grew; None: none). A particle
         that loses its support is debris: it leaves every bond it still has, and
         meets its old neighbours through contact; that can take others' support in
         turn, so this repeats until no particle loses it. Left bonded, debris hung on
@@ -355,6 +391,9 @@ class DamageStage:
         while True:
             changed_now[:] = False
             self._rows_with(touching, s.offsets, st.failed, changed_now)
+            if reweighted is not None:  # the first pass only: the cascade's passes follow failures
+                changed_now |= reweighted
+                reweighted = None
             changed |= changed_now
             rows = np.flatnonzero(changed_now)
             self._record_rest_lengths(rows, s.offsets, s.neighbours, st.x, st.failed, st.contact_rest)
