@@ -84,3 +84,37 @@ def test_gradual_growth_on_the_cross_ply_plate_keeps_energy_and_momentum():
     assert watched.worst["momentum"] < 1e-12, watched.worst
     assert ledger.damage == 0.0 and ledger.fracture > 0.0
     assert int((watched.sim.state.damage >= 1).sum()) > 0
+
+
+@pytest.mark.validation  # whole runs (the lanes: tests/conftest.py)
+@pytest.mark.parametrize("example, body, projectile, end", [
+    pytest.param("ball_cross_ply_impact.json", "plate", "ball", 6e-6, id="Chang-Chang, one-sided"),
+    pytest.param("cube_plate_impact.json", "plate", "cube", 5e-6, id="max stress, each pair once")])
+def test_every_step_leaves_each_weighted_row_as_a_rebuild_would(example, body, projectile, end):
+    """After every step of a quarter model (two symmetry planes) with gradual growth: the
+    L^-1 of every row is what rebuilding all of them from the damage gives, to the bit
+    (so no row whose damage grew was missed, and a restart, which rebuilds them, goes on
+    the same); the two bonds of each pair, mirror images included, have one damage; and
+    the first failure is the first step that leaves a bond at 1."""
+    d = impact_deck(EXAMPLES, example, 3 if projectile == "cube" else 4)
+    d["bodies"][body]["damage"]["growth"] = {"law": "gradual", "duration": "0.5 us"}
+    d["bodies"][body]["damage"]["kinematics"] = "damaged"
+    sim = Simulation(deck_from(d))
+    s, st = sim.scene, sim.state
+    rebuilt, support = np.empty_like(st.Linv[: s.n]), np.empty(s.n, np.bool_)
+    every_row = np.ones(s.n, np.bool_)
+    paired = s.damage_partner >= 0
+    first_at_one = None
+    grown = 0
+    while sim.time < end:
+        sim.step(sim.stable_dt())
+        grown += int(st.row_damaging.any())
+        sim.correction._correction(s.X, s.volume, s.offsets, s.neighbours, st.damage, s.weighs_damage,
+                                   s.gradient_weight, s.dim, s.n, rebuilt, support, every_row)
+        assert rebuilt.tobytes() == st.Linv[: s.n].tobytes(), f"L^-1 not rebuilt at {sim.time:.3e} s"
+        assert np.array_equal(support, st.supported[: s.n])
+        assert np.array_equal(st.damage[paired], st.damage[s.damage_partner[paired]]), sim.time
+        if first_at_one is None and (st.damage >= 1.0).any():
+            first_at_one = sim.time
+    assert grown > 10 and first_at_one is not None  # the check saw growth and failure
+    assert sim.first_failure == pytest.approx(first_at_one, rel=1e-12)

@@ -120,11 +120,11 @@ def _stress(scene, kernel):
     n, nt = s.n, s.n_total
     damage = np.zeros(s.n_bonds)
     Linv, supported = np.zeros((n, 3, 3)), np.zeros(n, bool)
-    correction(s.X, s.volume, s.offsets, s.neighbours, damage, s.kinematic_damage, s.gradient_weight, s.dim, n, Linv,
+    correction(s.X, s.volume, s.offsets, s.neighbours, damage, s.weighs_damage, s.gradient_weight, s.dim, n, Linv,
                supported, np.ones(n, bool))
     x = s.X * 1.01
     sigma, energy = np.zeros((nt, 3, 3)), np.zeros(n)
-    kernel(x, np.zeros((nt, 3)), s.X, s.volume, s.offsets, s.neighbours, damage, s.kinematic_damage, s.gradient_weight,
+    kernel(x, np.zeros((nt, 3)), s.X, s.volume, s.offsets, s.neighbours, damage, s.weighs_damage, s.gradient_weight,
            s.dim, n, 0.0,
            Linv, supported, s.material, s.model, s.stiffness, s.params, s.axes, np.zeros(n, bool),
            np.zeros((n, 3, 3)), np.zeros(n), np.zeros((n, 3, 3)), sigma, np.zeros((n, 3, 3)),

@@ -169,8 +169,10 @@ def test_a_run_whose_f_and_l_weight_the_damage_restarts_to_the_bit(tmp_path):
     same. The 1D flyer plate's Cochran-Banner growth is gradual, so its spall zone
     reweights rows in most steps."""
     deck, sets = FLYER_1D
-    failures, _ = _trials((deck, sets + ["bodies.target.damage.kinematics=damaged", "time.end=7 us"]), 1, 2, tmp_path)
+    failures, restarts = _trials((deck, sets + ["bodies.target.damage.kinematics=damaged", "time.end=7 us"]), 1, 2,
+                                 tmp_path)
     assert not failures, failures
+    assert any("resuming" in line for said in restarts for line in said), restarts
 
 
 def test_an_interrupted_run_goes_on_to_the_bit_and_says_how(tmp_path):

@@ -60,7 +60,7 @@ CHUNK = 64
 
 
 @jit(parallel=True)
-def deformation_and_stress(x, v, X, volume, offsets, neighbours, damage, kinematic_damage, gradient_weight, dim, n, dt,
+def deformation_and_stress(x, v, X, volume, offsets, neighbours, damage, weighs_damage, gradient_weight, dim, n, dt,
                            Linv, supported,
                            material, model, stiffness, params, axes, rate_from_velocities,
                            F, J, M, sigma, deviator, state, stored_energy, sound_speed, need_rate, rows):
@@ -91,12 +91,12 @@ def deformation_and_stress(x, v, X, volume, offsets, neighbours, damage, kinemat
             # two inlined copies of one loop, each with `with_rate` fixed: one loop that
             # tests it inside ran the plain sum 6 % slower
             if sum_velocities:
-                Fx, Fv = _bond_sums(x, v, X, volume, offsets, neighbours, damage, kinematic_damage[i], gradient_weight,
+                Fx, Fv = _bond_sums(x, v, X, volume, offsets, neighbours, damage, weighs_damage[i], gradient_weight,
                                     i, True)
                 _store(Fv, Fr)
                 matmul3_bt(Fr, Linv[i], Fdot)
             else:
-                Fx, Fv = _bond_sums(x, v, X, volume, offsets, neighbours, damage, kinematic_damage[i], gradient_weight,
+                Fx, Fv = _bond_sums(x, v, X, volume, offsets, neighbours, damage, weighs_damage[i], gradient_weight,
                                     i, False)
             rate_from_velocities[i] = False
             _store(Fx, Fr)

@@ -38,7 +38,8 @@ def bond_forces(x, v, X, volume, density, J, sound_speed, offsets, upper, neighb
     `withheld_force` (when it has rows) gets the part of the stress force that bond
     damage takes away, sum_j w_ij (P_i A_ij - P_j A_ji). F and the stored energy still
     count a damaging bond whole, so the work of this part is the energy the
-    balance must book as damage (Simulation.step).
+    balance must book as damage (Simulation.step); on a body whose F and L weigh the
+    damage (`kinematics: damaged`) they do not, and BondForces drops its rows.
 
     Hourglass control (Ganzenmueller 2015): the current bond x_ij is compared with
     the one the two particles' F predict, 1/2 (F_i + F_j) X_ij; the mismatch along

@@ -17,7 +17,7 @@ from numba import prange
 
 from .._jit import _SOURCES, ThreadedKernel, jit
 from .drivers import _import_path, _scratch_dir, cache_dir, generated_module
-from .linalg import inv3, symmetric_eigen_extremes
+from .linalg import det3, inv3, symmetric_eigen_extremes
 
 # A particle whose correction matrix is this close to singular has lost the
 # support that defines F (too few intact bonds, or all on one line/plane) ...
@@ -32,16 +32,19 @@ MIN_EIGENVALUE = 0.1
 
 
 @jit(parallel=True)
-def correction(X, volume, offsets, neighbours, damage, kinematic_damage, gradient_weight, dim, n, Linv, supported,
+def correction(X, volume, offsets, neighbours, damage, weighs_damage, gradient_weight, dim, n, Linv, supported,
                rows):
     """Linv_i = (sum_j (1 - c_i w_ij) V_j grad W_ij (x) X_ji)^-1 over intact bonds, for
     the real particles flagged in `rows` (those whose bond set or bond weights changed);
-    c_i = kinematic_damage[i], 0 unless the body's F and L weight a bond by its damage."""
+    c_i = weighs_damage[i], 0 unless the body's F and L weight a bond by its damage.
+    Support is judged on the unweighted sum: weights scale L and its eigenvalues down,
+    and the thresholds would otherwise fail a particle whose bonds are only damaging."""
     for i in prange(n):
         if not rows[i]:
             continue
-        weighted = kinematic_damage[i]
+        weighted = weighs_damage[i]
         L = np.zeros((3, 3))
+        whole = np.zeros((3, 3)) if weighted != 0.0 else L
         intact = 0
         for k in range(offsets[i], offsets[i + 1]):
             if damage[k] >= 1.0:
@@ -55,11 +58,21 @@ def correction(X, volume, offsets, neighbours, damage, kinematic_damage, gradien
                 L[a, 0] += g[a] * d0
                 L[a, 1] += g[a] * d1
                 L[a, 2] += g[a] * d2
+            if weighted != 0.0:
+                s = volume[j] * gradient_weight[k]
+                g = (s * d0, s * d1, s * d2)
+                for a in range(3):
+                    whole[a, 0] += g[a] * d0
+                    whole[a, 1] += g[a] * d1
+                    whole[a, 2] += g[a] * d2
         for a in range(dim, 3):
             L[a, a] = 1.0
+            whole[a, a] = 1.0
         det = inv3(L, Linv[i])
+        if weighted != 0.0:
+            det = det3(whole)
         enough = intact >= max(dim, MIN_INTACT_FRACTION * (offsets[i + 1] - offsets[i]))
-        supported[i] = det > SINGULAR_DET and enough and symmetric_eigen_extremes(L)[0] > MIN_EIGENVALUE
+        supported[i] = det > SINGULAR_DET and enough and symmetric_eigen_extremes(whole)[0] > MIN_EIGENVALUE
         if not supported[i]:
             Linv[i, :, :] = 0.0
 

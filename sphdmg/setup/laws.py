@@ -86,10 +86,10 @@ def weibull_scale(modulus: float) -> float:
     return 1.0 / math.gamma(1.0 + 1.0 / modulus)
 
 
-def kinematic_damage(deck, body_id, names, ghost_source) -> np.ndarray:
+def particles_weighing_damage(deck, body_id, names, ghost_source) -> np.ndarray:
     """1 for each particle (ghosts: their image's) of a body whose damage block weights F
     and L by its bonds' damage (`kinematics: damaged`), else 0: F and L weight bond k of
-    row i by 1 - kinematic_damage[i] * damage[k]."""
+    row i by 1 - c_i damage[k] (Scene.weighs_damage)."""
     weighted = [b for b, name in enumerate(names)
                 if getattr(getattr(deck.bodies[name], "damage", None), "kinematics", "intact") == "damaged"]
     real = np.isin(body_id, weighted).astype(np.float64)

@@ -20,7 +20,7 @@ from ..materials import models as material_models
 from . import geometry as geo
 from .neighbours import damage_partners, reference_bonds, pair_slabs, reverse_bonds
 from .surface import SurfaceOperator, surface_operator
-from .laws import failure_mode_names, kinematic_damage, strength_factors
+from .laws import failure_mode_names, particles_weighing_damage, strength_factors
 
 SPRING_SAFETY = 0.5  # fraction of 2 / omega of a penalty spring taken as its time-step bound
 
@@ -90,14 +90,15 @@ class Scene:
     contact_dt: float  # time-step bound from the stiffest contact spring (with SPRING_SAFETY), contact_springs at once
     contact_layered: np.ndarray  # (n_bodies, n_bodies) bool: the pair touches by surface points (setup.surface)
     surface: SurfaceOperator  # the surface points of the layered bodies' particles
+    # c_i, 1 for the particles (and ghosts) of bodies whose F and L weight a bond by its
+    # damage (the damage block's `kinematics: damaged`), else 0; n_total rows, which the
+    # kernels read unchecked (setup.laws.particles_weighing_damage)
+    weighs_damage: np.ndarray
     gauges: list[Gauge] = field(default_factory=list)
     # the damage blocks' strength factor of each particle (setup.laws.strength_factors; a ghost its image's),
     # empty when no body has weak spots or scatter; and the names of the failure modes the run records, 1-based
     strength: np.ndarray = field(default_factory=lambda: np.zeros(0))
     failure_modes: tuple = ()
-    # 1 for the particles (and ghosts) of bodies whose F and L weight a bond by its damage
-    # (the damage block's `kinematics: damaged`), else 0 (setup.laws.kinematic_damage)
-    kinematic_damage: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     @property
     def n_total(self) -> int:
@@ -241,7 +242,7 @@ def build_scene(deck: m.Deck) -> Scene:
                  constraint_index=ci, constraint_mask=cm, constraint_value=cv, gauges=gauges, **contact, surface=surface,
                  strength=strength_factors(deck, X[:n], body_id[:n], names, ghost_source),
                  failure_modes=failure_mode_names(deck),
-                 kinematic_damage=kinematic_damage(deck, body_id[:n], names, ghost_source))
+                 weighs_damage=particles_weighing_damage(deck, body_id[:n], names, ghost_source))
 
 
 def _plies(deck: m.Deck, names, X, body_id, n, ghost_source) -> np.ndarray:

@@ -61,8 +61,9 @@ class Ghosts:
 
 
 class Correction:
-    """L^-1 and support from the intact bonds (writes Linv, supported, bond_area and
-    flags rate_from_velocities for the rows it redid)."""
+    """L^-1 and support from the intact bonds, weighted by their damage where the body's
+    F and L weigh it (writes Linv, supported, bond_area and flags rate_from_velocities
+    for the rows it redid)."""
 
     def __init__(self, scene, state, backend, ghosts: Ghosts, h_factor: float):
         self.scene, self.state, self.ghosts = scene, state, ghosts
@@ -73,7 +74,7 @@ class Correction:
         """For the particles in `rows` (default: all)."""
         s, st = self.scene, self.state
         rows = np.ones(s.n, np.bool_) if rows is None else rows
-        self._correction(s.X, s.volume, s.offsets, s.neighbours, st.damage, s.kinematic_damage, s.gradient_weight,
+        self._correction(s.X, s.volume, s.offsets, s.neighbours, st.damage, s.weighs_damage, s.gradient_weight,
                          s.dim, s.n, st.Linv, st.supported, rows)
         st.rate_from_velocities |= rows
         if self.ghosts.active:
@@ -106,7 +107,7 @@ class DeformationAndStress:
 
     def run(self, dt: float):
         s, st = self.scene, self.state
-        self._kernel(st.x, st.v, s.X, s.volume, s.offsets, s.neighbours, st.damage, s.kinematic_damage,
+        self._kernel(st.x, st.v, s.X, s.volume, s.offsets, s.neighbours, st.damage, s.weighs_damage,
                      s.gradient_weight, s.dim, s.n, dt, st.Linv, st.supported, s.material, s.model, s.stiffness,
                      s.params, s.axes,
                      *(getattr(st, name) for name in self.WRITES), self.need_rate, self.EVERY_ROW)
@@ -122,7 +123,7 @@ class DeformationAndStress:
         rows = np.ascontiguousarray(rows, np.int64)
         for name, copy in self._scratch.items():
             copy[rows] = getattr(st, name)[rows]  # a material's update may read what it wrote last, in its row
-        self._kernel(st.x, st.v, s.X, s.volume, s.offsets, s.neighbours, st.damage, s.kinematic_damage,
+        self._kernel(st.x, st.v, s.X, s.volume, s.offsets, s.neighbours, st.damage, s.weighs_damage,
                      s.gradient_weight, s.dim, s.n, 0.0, st.Linv, st.supported, s.material, s.model, s.stiffness,
                      s.params, s.axes,
                      *self._scratch.values(), self.need_rate, rows)
@@ -221,10 +222,13 @@ class BondForces:
         # the force pass reads the other copy of a bond only where it can differ (core.damage.ONE_SIDED)
         self.pair_reverse = pair_reverse
         # where F and L weight a bond by its damage the forces are the stored energy's
-        # gradient and nothing is withheld: the damage's work is what the damage stage
-        # books when it reweights (bonds join particles of one body, so a row is its bonds)
-        weighted = scene.kinematic_damage[: scene.n] > 0.0
-        self._weighted_rows = np.flatnonzero(weighted if len(state.withheld_force) else weighted[:0])
+        # gradient at fixed damage, so nothing is withheld: what the damage takes is booked
+        # by the damage stage when it reweights. A bond joins two particles of one body, so
+        # zeroing the body's rows drops exactly its bonds' withheld parts
+        if len(state.withheld_force):
+            self._weighted_rows = np.flatnonzero(scene.weighs_damage[: scene.n] > 0.0)
+        else:
+            self._weighted_rows = np.zeros(0, np.int64)
 
     def run(self):
         s, st = self.scene, self.state
@@ -264,7 +268,7 @@ class DamageStage:
         self._first_modes = b.build(first_modes)
         self._record_rest_lengths = b.record_rest_lengths
         # the real particles whose F and L weight a bond by its damage (`kinematics: damaged`)
-        self._weighted = scene.kinematic_damage[: scene.n] > 0.0
+        self._weighted = scene.weighs_damage[: scene.n] > 0.0
         self._any_weighted = bool(self._weighted.any())
 
     def compile_first_crack(self):
@@ -400,6 +404,8 @@ class DamageStage:
             self.contact.add_failed_bonds(rows, st.failed, st.contact_rest)  # their ends may touch now
             failed_bonds = bonds_of(s.offsets, rows)
             failed_bonds = failed_bonds[st.failed[failed_bonds]]
+            if len(failed_bonds) and self.first_failure is None:  # a particle detached in a step no bond failed in
+                self.first_failure = self._now
             self.cuts.record(failed_bonds, self._now)
             st.failed[failed_bonds] = False
             supported_before = st.supported.copy()
