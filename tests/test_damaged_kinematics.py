@@ -71,7 +71,7 @@ def test_gradual_growth_on_the_cross_ply_plate_keeps_energy_and_momentum():
     """The ball on the cross-ply plate (coarse, 12 us) with gradual growth over 2 us,
     the scene that immediate growth keeps within 0.04 %: with `damaged` kinematics the
     worst energy imbalance stays below 0.1 % and momentum along the axis is kept to
-    round-off, nothing being booked as withheld work. Measured 0.041 % and 0; with
+    round-off, nothing being booked as withheld work. Measured 0.079 % and 0; with
     `intact` 0.15 %, a withheld work of -0.067 J (energy the damaged bonds put in) and
     momentum off by 0.09 % (docs/decisions.md)."""
     d = impact_deck(EXAMPLES, "ball_cross_ply_impact.json", 4)
