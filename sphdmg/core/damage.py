@@ -231,8 +231,9 @@ def symmetrise(rows, offsets, partner, damage, failed):
     (setup.neighbours.damage_partners). Each bond of `rows` hands its damage and flag to
     its partner. That is every pair's larger damage once `rows` holds every row whose
     damage changed since the pairs were last equal: the rows in which a driver saw a bond
-    fail or one still grows (solver.stages.DamageStage.run). The partners pair off (`partner[partner[k]] == k`), so no two bonds write one
-    partner, and two threads that hand each other their damage both end at the larger."""
+    fail or one still grows (solver.stages.DamageStage.run). The partners pair off
+    (`partner[partner[k]] == k`), so no two bonds write one partner, and two threads
+    that hand each other their damage both end at the larger."""
     for a in prange(len(rows)):
         i = rows[a]
         for k in range(offsets[i], offsets[i + 1]):

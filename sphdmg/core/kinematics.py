@@ -31,6 +31,16 @@ MIN_INTACT_FRACTION = 0.1
 MIN_EIGENVALUE = 0.1
 
 
+@jit(inline=True)
+def _add_bond(L, s, d0, d1, d2):
+    """L + s d (x) d, the term of one bond of weight s along d."""
+    g = (s * d0, s * d1, s * d2)
+    for a in range(3):
+        L[a, 0] += g[a] * d0
+        L[a, 1] += g[a] * d1
+        L[a, 2] += g[a] * d2
+
+
 @jit(parallel=True)
 def correction(X, volume, offsets, neighbours, damage, weighs_damage, gradient_weight, dim, n, Linv, supported,
                rows):
@@ -52,19 +62,9 @@ def correction(X, volume, offsets, neighbours, damage, weighs_damage, gradient_w
             intact += 1
             j = neighbours[k]
             d0, d1, d2 = X[j, 0] - X[i, 0], X[j, 1] - X[i, 1], X[j, 2] - X[i, 2]
-            s = volume[j] * gradient_weight[k] * (1.0 - weighted * damage[k])
-            g = (s * d0, s * d1, s * d2)
-            for a in range(3):
-                L[a, 0] += g[a] * d0
-                L[a, 1] += g[a] * d1
-                L[a, 2] += g[a] * d2
+            _add_bond(L, volume[j] * gradient_weight[k] * (1.0 - weighted * damage[k]), d0, d1, d2)
             if weighted != 0.0:
-                s = volume[j] * gradient_weight[k]
-                g = (s * d0, s * d1, s * d2)
-                for a in range(3):
-                    whole[a, 0] += g[a] * d0
-                    whole[a, 1] += g[a] * d1
-                    whole[a, 2] += g[a] * d2
+                _add_bond(whole, volume[j] * gradient_weight[k], d0, d1, d2)
         for a in range(dim, 3):
             L[a, a] = 1.0
             whole[a, a] = 1.0

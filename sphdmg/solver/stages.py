@@ -264,6 +264,7 @@ class DamageStage:
         self._particle_measures, self._tension_bounds = b.particle_measures, b.tension_bounds
         self._symmetrise, self._rows_with, self._detach = b.symmetrise, b.rows_with, b.detach
         self._every_row = np.arange(scene.n)
+        self._no_rows = np.zeros(0, np.int64)
         self._copy_upward = b.copy_upward
         self._first_modes = b.build(first_modes)
         self._record_rest_lengths = b.record_rest_lengths
@@ -275,7 +276,7 @@ class DamageStage:
         """Compile what the first crack runs now, on empty ranges, so that neither the
         step's profile nor the progress estimate stalls there."""
         s, st = self.scene, self.state
-        no_rows = np.zeros(0, np.int64)
+        no_rows = self._no_rows
         for law, visibility_bonds in zip(self.laws, self._visibility_bonds):
             if law.rule is not None:
                 visibility_bonds(no_rows, law.rule_params, s.X, s.offsets, s.neighbours, st.damage, st.failed)
@@ -335,8 +336,8 @@ class DamageStage:
                     visibility_bonds(rows, law.rule_params, s.X, s.offsets, s.neighbours, st.damage, st.failed)
             shared = np.union1d(shared, self._rows_failing_after(shared))  # a rule breaks bonds only there
         self._symmetrise(shared, s.offsets, s.damage_partner, st.damage, st.failed)
-        reweighted = self._rows_regrown(shared) if regrown else None
-        self.update_bond_set(self._rows_failing_after(shared), reweighted)
+        failing = self._rows_failing_after(shared) if failures else self._no_rows
+        self.update_bond_set(failing, self._rows_regrown(shared) if regrown else None)
 
     def _rows_failing_after(self, shared: np.ndarray) -> np.ndarray:
         """The rows with a failed bond once the rows `shared` have handed their bonds'
