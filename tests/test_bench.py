@@ -122,3 +122,13 @@ def test_an_option_the_solver_stops_is_reported_unstable_and_beats_nothing(monke
     checks = accuracy.front_check([accuracy.Point("oscillating_plate", "H/6", "default", 0.026, 6.0), p])
     assert checks["oscillating_plate H/6"]["on_front"] is True
     assert checks["oscillating_plate H/6"]["excess_here"] == 0.0
+
+
+def test_the_impact_scenes_coarsen_any_symmetric_stacking_keeping_its_group():
+    from sphdmg.tools.bench.speed import _stacking_of
+
+    assert [_stacking_of("[0/90]2s", 4), _stacking_of("[0/90]2s", 8)] == ["[0/90]s", "[0/90]2s"]
+    assert [_stacking_of("[-45/0/45/90]3s", 8), _stacking_of("[-45/0/45/90]s", 24)] == ["[-45/0/45/90]s",
+                                                                                       "[-45/0/45/90]3s"]
+    with pytest.raises(ValueError, match=r"cannot make the stacking '\[0/90\]2s' 6 plies"):
+        _stacking_of("[0/90]2s", 6)

@@ -260,8 +260,7 @@ def impact_deck(folder: Path, name: str, layers: int) -> dict:
         body["spacing"] = spacing
     if plate["geometry"]["type"] == "laminate":
         plate["geometry"]["ply_thickness"] = spacing
-        # the example is a symmetric cross-ply; with one ply a layer it keeps its stacking's kind
-        plate["geometry"]["stacking"] = "[0/90]" + ("s" if layers == 4 else f"{layers // 4}s")
+        plate["geometry"]["stacking"] = _stacking_of(plate["geometry"]["stacking"], layers)
     projectile = next(b for k, b in data["bodies"].items() if k != "plate")
     shape = projectile["geometry"]
     if shape["type"] == "sphere":
@@ -271,6 +270,24 @@ def impact_deck(folder: Path, name: str, layers: int) -> dict:
         shape["min"][2], shape["max"][2] = thickness + 0.5 * spacing, thickness + 0.5 * spacing + height
     data["output"] = {"file": "unused.h5"}
     return data
+
+
+def _symmetric_group(stacking: str) -> tuple[str, int, int]:
+    """(group, plies in the group, repeats) of a symmetric stacking "[group]ks"."""
+    match = re.fullmatch(r"(\[.*\])(\d*)s", stacking)
+    if not match:
+        raise ValueError(f"expected a symmetric stacking '[group]ks', got {stacking!r}")
+    return match[1], len(match[1].strip("[]").split("/")), int(match[2] or 1)
+
+
+def _stacking_of(stacking: str, plies: int) -> str:
+    """The symmetric stacking `[group]ks` repeated so that it has `plies` plies, its group
+    and kind kept ("[0/90]2s" at 4 plies is "[0/90]s")."""
+    group, size, _ = _symmetric_group(stacking)
+    if plies % (2 * size):
+        raise ValueError(f"cannot make the stacking {stacking!r} {plies} plies: its group, twice, does not divide it")
+    repeats = plies // (2 * size)
+    return group + ("s" if repeats == 1 else f"{repeats}s")
 
 
 def panel_cut_to(folder: Path, name: str, side: float, repeat: int = 1) -> dict:
@@ -283,8 +300,8 @@ def panel_cut_to(folder: Path, name: str, side: float, repeat: int = 1) -> dict:
     panel = data["bodies"]["panel"]
     top = round(_length(panel["geometry"]["max"][2]), 12)  # the deck's size, not its round-off
     if repeat > 1:
-        group, count = re.fullmatch(r"(\[.*\])(\d*)s", panel["geometry"]["stacking"]).groups()
-        panel["geometry"]["stacking"] = f"{group}{int(count or 1) * repeat}s"
+        _, size, count = _symmetric_group(panel["geometry"]["stacking"])
+        panel["geometry"]["stacking"] = _stacking_of(panel["geometry"]["stacking"], 2 * size * count * repeat)
         thinner = round(_length(panel["spacing"]) / repeat, 12)
         panel["geometry"]["ply_thickness"] = thinner
         for body in data["bodies"].values():
