@@ -18,9 +18,11 @@ spacing.
 from typing import Literal
 
 import numpy as np
-from pydantic import Field
+from pydantic import Field, model_validator
+from pydantic_core import PydanticCustomError
 
-from sphdmg.hookspecs import Config, GrowthLaw, InitiationCriterion, Q, hookimpl, jit, quantity, two_thirds_power
+from sphdmg.hookspecs import (Config, GrowthLaw, InitiationCriterion, Q, by_mode, hookimpl, jit, quantity,
+                              two_thirds_power)
 
 
 class CochranBannerInitiation(Config):
@@ -28,13 +30,25 @@ class CochranBannerInitiation(Config):
     spall_strength: quantity("pressure", gt=0) = Field(description="Sigma: damage starts when T_ij exceeds it")
 
 
+Opening = quantity("length", gt=0)
+
+
 class CochranBannerGrowth(Config):
     law: Literal["cochran_banner"]
-    critical_damage: quantity("length", gt=0) = Field(
-        description="w_crit: the void opening sum(dV)/|A_ij| at which the bond fails (a length)")
+    critical_damage: Opening | None = Field(None, description=(
+        "w_crit: the void opening sum(dV)/|A_ij| at which the bond fails (a length)"))
+    critical_damage_by_mode: by_mode(Opening) | None = Field(None, description=(
+        "w_crit for each failure mode of the body's criterion, by name: a bond fails at the opening of the "
+        "mode that started its damage (instead of critical_damage)"))
     characteristic_length: quantity("length", gt=0) | None = Field(None, description=(
         "l: the spacing at which w_crit holds; a body of spacing dx fails its bonds at w_crit dx / l, "
         "so the failure strain does not change with the spacing. Absent: w_crit at every spacing (eq. 24)"))
+
+    @model_validator(mode="after")
+    def _one_opening(self):
+        if (self.critical_damage is None) == (self.critical_damage_by_mode is None):
+            raise PydanticCustomError("one_of", "expected one of critical_damage and critical_damage_by_mode")
+        return self
 
 
 @jit
@@ -55,13 +69,32 @@ def accumulated_opening(q, params, state, damage):
     return two_thirds_power(relative_opening)
 
 
+@jit
+def accumulated_opening_by_mode(q, params, state, damage):
+    """accumulated_opening with the w_crit of the bond's mode, params[mode - 1]."""
+    dv = q[Q.VOLUME_INCREMENT]
+    if dv <= 0.0:
+        return damage
+    state[0] += dv
+    relative_opening = state[0] / (q[Q.AREA] * params[int(q[Q.MODE]) - 1])
+    if relative_opening >= 1.0:
+        return 1.0
+    return two_thirds_power(relative_opening)
+
+
 def compile_growth(config, body=None):
-    critical = config.critical_damage
-    if config.characteristic_length is not None:
-        if body is None:
-            raise ValueError("a characteristic length needs the body's spacing: compile(config, body)")
-        critical *= body.spacing / config.characteristic_length
-    return accumulated_opening, np.array([critical])
+    if body is None and (config.characteristic_length is not None or config.critical_damage_by_mode is not None):
+        raise ValueError("a characteristic length or an opening per mode needs the body: compile(config, body)")
+    scale = 1.0 if config.characteristic_length is None else body.spacing / config.characteristic_length
+    if config.critical_damage_by_mode is None:
+        return accumulated_opening, np.array([config.critical_damage * scale])
+    # the deck's check has made the names those of body.modes (deck.checks)
+    return accumulated_opening_by_mode, np.array([config.critical_damage_by_mode[m] * scale for m in body.modes])
+
+
+def _needs(config):
+    base = {"volume_increment", "area"}
+    return frozenset(base | {"mode"} if config.critical_damage_by_mode is not None else base)
 
 
 @hookimpl
@@ -74,5 +107,5 @@ def register_initiation_criteria(register):
 @hookimpl
 def register_growth_laws(register):
     register(GrowthLaw(
-        name="cochran_banner", config=CochranBannerGrowth, needs=frozenset({"volume_increment", "area"}),
-        state_size=1, per_body=True, compile=compile_growth))
+        name="cochran_banner", config=CochranBannerGrowth, needs=_needs, state_size=1, per_body=True,
+        compile=compile_growth))

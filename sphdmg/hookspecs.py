@@ -35,7 +35,9 @@ scalars):
 ``mode(q, params) -> int`` (optional, with an initiation criterion)
     called only for a bond whose index has just reached 1, with the row and the
     parameters its criterion saw: which of the law's ``modes`` started the damage,
-    1 for the first. Never called per bond per step, so it may branch freely.
+    1 for the first. Never called per bond per step, so it may branch freely. A growth
+    law that needs ``mode`` reads that number in ``q[Q.MODE]``, and a config field of
+    ``by_mode(type)`` takes its values per mode by name (``BodyLattice.modes``).
 
 Weak spots and strength scatter (a body's ``damage.weak_spots`` and
 ``damage.scatter``) give each particle a strength factor f; a bond takes the
@@ -77,7 +79,10 @@ class Q(IntEnum):
     AREA = 19
     STRETCH = 20  # |x_ij| / |X_ij| - 1, the bond's engineering strain
     DT = 21  # the time step
-    SIZE = 22
+    # the failure mode that started the bond's damage, 1-based into its criterion's modes
+    # (hookspecs.Law.modes; 1 for a criterion of one mode); filled for damaging bonds only
+    MODE = 22
+    SIZE = 23
 
 
 #: names a law may list in ``needs``, and the slots they fill
@@ -90,6 +95,7 @@ QUANTITIES = {
     "volume_increment": (Q.VOLUME_INCREMENT,),
     "area": (Q.AREA,),
     "stretch": (Q.STRETCH,),
+    "mode": (Q.MODE,),
 }
 
 
@@ -183,6 +189,9 @@ class BodyLattice:
 
     spacing: float  # the body's particle spacing (m)
     dimension: int  # of the scene: 1, 2 or 3
+    # the modes of the body's initiation criterion, in the order ``Q.MODE`` numbers them
+    # from 1, for a growth law with parameters per mode
+    modes: tuple[str, ...] = ()
 
 
 class InitiationCriterion(Law):
@@ -248,8 +257,8 @@ def register_materials(register: Callable) -> None:
 from ._jit import jit  # noqa: E402
 from .core.powers import two_thirds_power  # noqa: E402
 from .deck.models import Model as Config  # noqa: E402  (extra="forbid")
-from .deck.models import Real, quantity  # noqa: E402
+from .deck.models import Real, by_mode, quantity  # noqa: E402
 from .materials.base import MaterialModel  # noqa: E402
 
 __all__ = ["hookimpl", "hookspec", "Q", "QUANTITIES", "Law", "InitiationCriterion", "GrowthLaw",
-           "VisibilityRule", "MaterialModel", "jit", "Config", "Real", "quantity", "two_thirds_power"]
+           "VisibilityRule", "MaterialModel", "jit", "Config", "Real", "quantity", "by_mode", "two_thirds_power"]

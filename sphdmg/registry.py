@@ -22,6 +22,7 @@ import pluggy
 from pydantic import BaseModel, WithJsonSchema
 
 from . import hookspecs
+from .deck.models import BY_MODE, annotated_metadata
 from .hookspecs import PROJECT, Law
 
 HOOKS = {"initiation": "register_initiation_criteria", "growth": "register_growth_laws",
@@ -158,12 +159,14 @@ def parameter_lines(config: type[BaseModel]) -> list[str]:
         if key in tag:
             continue
         prop = properties.get(key, {})
-        own = next((m.json_schema for m in field.metadata if isinstance(m, WithJsonSchema) and m.json_schema), {})
+        metadata = [*field.metadata, *annotated_metadata(field.annotation)]
+        own = next((m.json_schema for m in metadata if isinstance(m, WithJsonSchema) and m.json_schema), {})
         found = _QUANTITY_UNIT.search(own.get("description", ""))
+        per_mode = " per mode" if any(meta is BY_MODE for meta in metadata) else ""
         if "unit" in prop:
             unit = f" [{prop['unit'] or '-'}]"
         elif found:
-            unit = f" [{'-' if found.group(1) == 'SI' else found.group(1)}]"
+            unit = f" [{'-' if found.group(1) == 'SI' else found.group(1)}]{per_mode}"
         elif "enum" in prop:
             unit = " {" + "|".join(map(str, prop["enum"])) + "}"
         elif prop.get("type") in ("number", "integer"):

@@ -530,3 +530,24 @@ def test_ctrl_c_before_the_step_loop_is_one_line_and_exit_130(monkeypatch, capsy
     monkeypatch.setattr(scene, "build_scene", interrupted)
     assert main(["validate", str(BASE_DECK)]) == 130
     assert capsys.readouterr().err == "interrupted\n"
+
+
+def test_openings_per_mode_name_every_mode_of_the_criterion_and_no_other(tmp_path):
+    deck = json.loads((EXAMPLES / "ball_cross_ply_impact.json").read_text())
+    modes = ("fibre_tension", "fibre_compression", "matrix_tension", "matrix_compression", "delamination")
+    openings = {mode: "20 um" for mode in modes if mode != "delamination"} | {"shear": "20 um"}
+    deck["bodies"]["plate"]["damage"]["growth"] = {"law": "cochran_banner", "critical_damage_by_mode": openings}
+    with pytest.raises(DeckError) as err:
+        parse_deck(deck, "deck.json", base_dir=tmp_path)
+    path = "bodies.plate.damage.growth.critical_damage_by_mode"
+    assert str(err.value) == (
+        f"invalid deck deck.json:\n  {path}.shear: not a failure mode of 'chang_chang'; its modes: " + ", ".join(modes)
+        + f"\n  {path}: missing the mode delamination of 'chang_chang'")
+    del openings["shear"]
+    openings["delamination"] = "20 um"
+    parse_deck(deck, "deck.json", base_dir=tmp_path)
+    deck["bodies"]["plate"]["damage"]["growth"]["critical_damage"] = "20 um"
+    with pytest.raises(DeckError) as err:
+        parse_deck(deck, "deck.json", base_dir=tmp_path)
+    assert str(err.value) == ("invalid deck deck.json:\n  bodies.plate.damage.growth: expected one of "
+                              "critical_damage and critical_damage_by_mode")

@@ -137,6 +137,38 @@ def test_cochran_banner_growth_time_step_independence_with_unloading():
     assert results[1] == pytest.approx(0.09375 ** (2.0 / 3.0), rel=1e-10)
 
 
+def test_cochran_banner_growth_by_mode_takes_the_opening_of_the_bond_s_mode():
+    """With one w_crit per mode, a bond's damage grows against the w_crit of the mode
+    that started it (q[Q.MODE], 1-based into the body's criterion's modes): the same
+    sum dV = 0.125 |A| x 7 mm gives 0.25 under the 7 mm mode and (0.125 x 7/56)^(2/3)
+    = 1/16 under the 56 mm one. The characteristic length scales every mode alike."""
+    from sphdmg.hookspecs import BodyLattice
+
+    law = get_registry().laws("growth")["cochran_banner"].law
+    modes = ("fibre_tension", "matrix_tension")
+    config = law.config(law="cochran_banner", critical_damage_by_mode={"matrix_tension": "7 mm", "fibre_tension": "56 mm"})
+    assert law.needs_of(config) == {"volume_increment", "area", "mode"}
+    kernel, params = law.compile_for(config, BodyLattice(spacing=1e-3, dimension=3, modes=modes))
+    assert params.tolist() == pytest.approx([56e-3, 7e-3])  # in the criterion's order, not the deck's
+    for mode, expected in ((2, 0.25), (1, 0.125 ** (2.0 / 3.0) / 4.0)):
+        state = np.zeros(1)
+        assert kernel(row(VOLUME_INCREMENT=1.75e-9, AREA=AREA, MODE=mode), params, state, 0.0) == pytest.approx(
+            expected, rel=1e-12)
+    scaled = law.config(law="cochran_banner", critical_damage_by_mode={"matrix_tension": "7 mm", "fibre_tension": "56 mm"},
+                        characteristic_length="2 mm")
+    _, params = law.compile_for(scaled, BodyLattice(spacing=1e-3, dimension=3, modes=modes))
+    assert params.tolist() == pytest.approx([28e-3, 3.5e-3])
+    # one opening for every mode: the same kernel and parameters as before modes existed
+    assert law.needs_of(law.config(law="cochran_banner", critical_damage="7 mm")) == {"volume_increment", "area"}
+
+
+def test_cochran_banner_growth_needs_one_opening_or_one_per_mode():
+    law = get_registry().laws("growth")["cochran_banner"].law
+    for fields in ({}, {"critical_damage": "7 mm", "critical_damage_by_mode": {"chang_chang": "7 mm"}}):
+        with pytest.raises(ValueError, match="expected one of critical_damage and critical_damage_by_mode"):
+            law.config(law="cochran_banner", **fields)
+
+
 # ---------------------------------------------------------------- max stress, von Mises
 
 
@@ -475,6 +507,46 @@ def test_chang_chang_in_the_damage_stage_owner_and_symmetrisation():
     assert damage.tolist() == [1.0, 1.0]
     assert failed.tolist() == [True, True]
     assert damaging.tolist() == [True, False]  # the owner stays recorded
+
+
+def test_growth_by_mode_reads_the_mode_the_bond_started_in():
+    """The stage fills q[Q.MODE] with the criterion's own number of the mode a bond
+    started in, whatever the run numbers it (`mode_codes`: here the run's modes 3..7,
+    as if another body's criterion came first). The two-particle fibre-tension bond
+    above, now with Cochran-Banner growth per mode: it initiates in fibre tension and
+    grows against fibre tension's w_crit, 7 mm, with sum dV = 0.125 |A| w_crit: 0.25;
+    matrix tension's 56 mm would give 1/16."""
+    from sphdmg.hookspecs import BodyLattice
+
+    crit, p_init = chang_chang()
+    law = get_registry().laws("growth")["cochran_banner"].law
+    openings = {m: "56 mm" for m in law_modes()} | {"fibre_tension": "7 mm"}
+    grow, p_grow = law.compile_for(law.config(law="cochran_banner", critical_damage_by_mode=openings),
+                                   BodyLattice(spacing=1e-3, dimension=3, modes=law_modes()))
+    t = math.radians(30.0)
+    a, b = np.array([math.cos(t), math.sin(t), 0]), np.array([-math.sin(t), math.cos(t), 0])
+    axes = np.ascontiguousarray(np.broadcast_to(np.stack([a, b, [0, 0, 1.0]]), (2, 3, 3)))
+    X = np.array([[0.0, 0, 0], [1e-3, 0, 0]])
+    sigma = np.zeros((2, 3, 3))
+    sigma[:] = 1.1 * XT * np.outer(a, a)
+    offsets, neighbours = np.array([0, 1, 2]), np.array([1, 0])
+    damage, damaging, failed = np.zeros(2), np.zeros(2, np.bool_), np.zeros(2, np.bool_)
+    state, bond_mode = np.zeros((2, 1)), np.zeros(2, np.int8)
+    volume_change = np.full(2, 1.75e-9)  # the bond's mean: 0.125 |A| x 7 mm
+    driver = drivers(crit, grow)
+    driver.damage_bonds(
+        0, 2, p_init, needs_mask(["material_stress", "material_direction"]), p_grow,
+        needs_mask(["volume_increment", "area", "mode"]), False, np.zeros(0), 0.0, 0.0, False, np.zeros(2, np.int64),
+        np.full(2, -1), X.copy(), X, offsets, neighbours, sigma, axes, np.zeros(2), np.zeros(2), volume_change,
+        np.full(2, AREA), 1e-9, damage, damaging, np.zeros(2, np.bool_), state, failed, np.zeros(2, np.bool_),
+        np.zeros(0), np.zeros(0), np.array([0, 3, 4, 5, 6, 7], np.int8), bond_mode)
+    assert bond_mode.tolist() == [3, 0]  # the run's code of fibre tension
+    assert damage[0] == pytest.approx(0.25, rel=1e-12)
+    assert damage[1] == 0.0
+
+
+def law_modes():
+    return get_registry().laws("initiation")["chang_chang"].law.modes
 
 
 def test_visibility_runs_for_bonds_broken_by_their_reverse():

@@ -281,6 +281,9 @@ def test_cli_plugins_lists_laws_with_units():
     assert row.split()[2:6] == ["cochran_banner", "sphdmg", sphdmg.__version__, "spall_strength"]
     assert "spall_strength [Pa]: " in row
     assert any("critical_damage [m]" in line for line in lines)
+    # the unit of an optional quantity, and of one per failure mode
+    assert any("characteristic_length [m] = None: " in line for line in lines)
+    assert any("critical_damage_by_mode [m] per mode = None: " in line for line in lines)
     assert any(line.split()[:2] == ["neighbour_shadow", "visibility"] for line in lines)
 
 

@@ -23,9 +23,9 @@ Q_SIZE = int(Q.SIZE)
 # the drivers take: a driver picks one of two masks per bond, and picking between flag
 # arrays instead costs a reference count each time (3.5 ns a bond)
 NEEDS = ("traction", "von_mises", "max_principal", "material_stress", "material_direction",
-         "volume_increment", "area", "stretch")
+         "volume_increment", "area", "stretch", "mode")
 (NEED_TRACTION, NEED_VON_MISES, NEED_MAX_PRINCIPAL, NEED_MATERIAL_STRESS, NEED_MATERIAL_DIRECTION,
- NEED_VOLUME_INCREMENT, NEED_AREA, NEED_STRETCH) = (1 << b for b in range(len(NEEDS)))
+ NEED_VOLUME_INCREMENT, NEED_AREA, NEED_STRETCH, NEED_MODE) = (1 << b for b in range(len(NEEDS)))
 
 
 # Quantities with a bound at each particle i over all its bonds, from particle values:
@@ -46,7 +46,9 @@ SCREEN_BELOW = 1.0 - 1e-9
 # Quantities seen from one end of a bond (in i's material axes): the only ones with
 # which the two copies of a bond can grow different damage. Every other quantity is
 # the same number in both copies (Q.AREA to the bit by construction, the means by
-# summing the same two values), so both copies of a law's damage stay equal.
+# summing the same two values), so both copies of a law's damage stay equal. Q.MODE is
+# among the others: the copies of a bond differ in mode only where a one-sided quantity
+# started them differently, and otherwise the copy that starts gives its reverse its mode.
 ONE_SIDED = frozenset({"material_stress", "material_direction"})
 
 # The row's stress-valued slots, the first ones (TRACTION, VON_MISES, MAX_PRINCIPAL,
@@ -60,6 +62,16 @@ assert all(int(slot) < STRESS_SLOTS for slot in (Q.TRACTION, Q.VON_MISES, Q.MAX_
 def single_mode(q, params):
     """The mode of a criterion that declares none: its one mode."""
     return 1
+
+
+@jit(inline=True)
+def own_mode(mode_codes, code):
+    """The criterion's own 1-based mode of a bond whose `bond_mode` is `code` (the run's
+    numbering, `mode_codes[m]` for mode m); 0 for a bond not damaging."""
+    for m in range(1, len(mode_codes)):
+        if mode_codes[m] == code:
+            return m
+    return 0
 
 
 @jit(parallel=True)

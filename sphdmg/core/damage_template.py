@@ -20,9 +20,9 @@ from numba import prange
 
 from sphdmg._jit import jit
 from sphdmg.core.damage import (NEED_AREA, NEED_MATERIAL_DIRECTION, NEED_MATERIAL_STRESS, NEED_MAX_PRINCIPAL,
-                                NEED_STRETCH, NEED_TRACTION, NEED_VOLUME_INCREMENT, NEED_VON_MISES, NEIGHBOUR_BOUNDED,
-                                Q_SIZE, SCREEN_BELOW, STRESS_SLOTS, material_direction, material_stress,
-                                own_material_stress, single_mode, stretch, traction)
+                                NEED_MODE, NEED_STRETCH, NEED_TRACTION, NEED_VOLUME_INCREMENT, NEED_VON_MISES,
+                                NEIGHBOUR_BOUNDED, Q_SIZE, SCREEN_BELOW, STRESS_SLOTS, material_direction,
+                                material_stress, own_material_stress, own_mode, single_mode, stretch, traction)
 from sphdmg.hookspecs import Q
 
 
@@ -142,6 +142,8 @@ def damage_bonds(first, last, p_init, needs_initiation, p_grow, needs_growth, sc
                     q[Q.VOLUME_INCREMENT] = 0.5 * (volume_change[i] + volume_change[j])
                 if needs & NEED_AREA:
                     q[Q.AREA] = area[k]
+                if needs & NEED_MODE:
+                    q[Q.MODE] = own_mode(mode_codes, bond_mode[k])
                 if damaging[k] and not GROW_WHILE_LOADED:
                     break
                 if WEAKENED:

@@ -311,6 +311,29 @@ def _damage_issues(path: str, body) -> list[tuple[str, str]]:
         if laws.laws(kind)[name].law.needs_axes and not has_axes:
             issues.append((f"{path}.damage.{kind}.law", f"'{name}' reads the stress in material axes: the body needs "
                            "axes (an orthotropic material, a laminate, or an axes block)"))
+    criterion = laws.laws("initiation")[damage.initiation.law].law
+    return issues + _by_mode_issues(f"{path}.damage.growth", damage.growth, criterion)
+
+
+def _by_mode_issues(path: str, config, criterion) -> list[tuple[str, str]]:
+    """A law's fields of one value per mode (deck.models.by_mode) name every mode of the
+    body's criterion, and no other."""
+    from ..setup.laws import criterion_modes
+
+    modes = criterion_modes(criterion)
+    issues = []
+    for name, field in type(config).model_fields.items():
+        values = getattr(config, name)
+        if values is None or not any(meta is m.BY_MODE for meta in m.annotated_metadata(field.annotation)):
+            continue
+        for key in values:
+            if key not in modes:
+                issues.append((f"{path}.{name}.{key}", f"not a failure mode of '{criterion.name}'; its modes: "
+                               + ", ".join(modes)))
+        missing = [mode for mode in modes if mode not in values]
+        if missing:
+            issues.append((f"{path}.{name}", f"missing the mode{'s' if len(missing) > 1 else ''} "
+                           + ", ".join(missing) + f" of '{criterion.name}'"))
     return issues
 
 

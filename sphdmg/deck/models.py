@@ -10,6 +10,8 @@ error can name the exact path of the field at fault.
 from __future__ import annotations
 
 import math
+import types
+import typing
 from typing import Annotated, Literal, Union, get_args
 
 import numpy as np
@@ -65,6 +67,32 @@ def quantity(dimension: str, *, gt: float | None = None, ge: float | None = None
         + (f", e.g. '1 {unit}'" if unit else ""),
     }
     return Annotated[float, BeforeValidator(convert), AfterValidator(bound), WithJsonSchema(schema)]
+
+
+class _ByMode:
+    """Marks a law's field that takes one value per failure mode of its body's criterion."""
+
+
+BY_MODE = _ByMode()
+
+
+def by_mode(value_type):
+    """A field of one `value_type` per failure mode of the body's criterion, keyed by the
+    mode's name (hookspecs.Law.modes); `sphdmg.deck.checks` asks for every mode, and no other."""
+    return Annotated[dict[str, value_type], BY_MODE]
+
+
+def annotated_metadata(annotation) -> list:
+    """The Annotated metadata of a field's type, of the members of its union and of the
+    values of its dict (an optional quantity, `by_mode`), outermost first."""
+    found = []
+    if typing.get_origin(annotation) is Annotated:
+        annotation, *own = typing.get_args(annotation)
+        found += own
+    if typing.get_origin(annotation) in (typing.Union, types.UnionType, dict):
+        for member in typing.get_args(annotation):
+            found += annotated_metadata(member)
+    return found
 
 
 Length = quantity("length")

@@ -163,7 +163,8 @@ def compile_damage(deck, scene) -> list[BodyDamage]:
         first, last = int(rows[0]), int(rows[-1]) + 1
         initiation = registry.laws("initiation")[damage.initiation.law].law
         growth = registry.laws("growth")[damage.growth.law].law
-        lattice = BodyLattice(spacing=float(deck.bodies[name].spacing), dimension=scene.dim)
+        lattice = BodyLattice(spacing=float(deck.bodies[name].spacing), dimension=scene.dim,
+                              modes=criterion_modes(initiation))
         criterion, p_init = initiation.compile_for(damage.initiation, lattice)
         grow, p_grow = growth.compile_for(damage.growth, lattice)
         rule, p_rule = None, np.zeros(1)
