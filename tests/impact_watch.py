@@ -14,8 +14,9 @@ from sphdmg.solver import Simulation
 @dataclass
 class Watched:
     sim: Simulation
-    # the projectile's body gauge every step (time, force, velocity along z); empty
-    # unless the deck has a gauge named after the projectile that records both
+    # the projectile's body gauge every step (time, force, velocity along z) and its
+    # lowest particle's z ("lowest"); empty unless the deck has a body and a gauge named
+    # after the projectile, the gauge recording both
     history: dict
     # each check at its worst over the run
     worst: dict
@@ -33,7 +34,7 @@ def watch_impact(deck, speed: float, projectile: str, every: int = 10) -> Watche
     gauges = {g.name: g for g in s.gauges}
     clamps = [g for name, g in gauges.items() if name.startswith("clamp")]
     gauge = gauges.get(projectile)
-    if gauge is not None and not {"force_z", "velocity_z"} <= set(gauge.record):
+    if gauge is not None and (not {"force_z", "velocity_z"} <= set(gauge.record) or projectile not in s.body_names):
         gauge = None
     mass = s.mass[:n]
 
@@ -46,7 +47,10 @@ def watch_impact(deck, speed: float, projectile: str, every: int = 10) -> Watche
 
     e0, p0 = balance(), float(mass @ st.v[:n, 2])
     t_prev, clamp_prev, impulse = 0.0, clamp_force(), 0.0
-    history = {"time": [0.0], "force": [0.0], "velocity": [-speed]} if gauge is not None else {}
+    history = {}
+    if gauge is not None:
+        projectile_rows = np.flatnonzero(s.body[:n] == s.body_names.index(projectile))
+        history = {"time": [0.0], "force": [0.0], "velocity": [-speed], "lowest": [float(st.x[projectile_rows, 2].min())]}
     worst = {"energy": 0.0, "momentum": 0.0, "fast_mass": 0.0}
     while sim.time < deck.time.end * (1 - 1e-9):
         sim.step(min(sim.stable_dt(), deck.time.end - sim.time))
@@ -58,6 +62,7 @@ def watch_impact(deck, speed: float, projectile: str, every: int = 10) -> Watche
             history["time"].append(sim.time)
             history["force"].append(body_gauge_value(st, s, gauge, gauge.record.index("force_z")))
             history["velocity"].append(body_gauge_value(st, s, gauge, gauge.record.index("velocity_z")))
+            history["lowest"].append(float(st.x[projectile_rows, 2].min()))
         if sim.step_count % 10 == 0:
             worst["energy"] = max(worst["energy"], abs(balance() / e0 - 1))
         if sim.step_count % every:

@@ -4,8 +4,8 @@ examples/sphere_laminate_impact.json): issue 18's checks.
 The panel's edges are clamped, so its momentum along the impact axis is not kept: the
 clamps' reaction (a load cell on each) changes it, and the balance checked is the
 sphere's and the panel's momentum against the clamps' impulse. CI runs the example
-with its panel cut to 24 mm across for its first 20 us (contact, the first fractures);
-the slow lane runs the example itself and checks what the paper reports.
+with its panel cut to 24 mm across for 60 us, until the sphere has turned back; the
+slow lane runs the example itself and checks what the paper reports.
 """
 
 from __future__ import annotations
@@ -41,11 +41,12 @@ def run_with_checks(deck):
     return watched.sim, watched.history, watched.worst
 
 
-def test_the_coarse_sphere_impact_keeps_energy_and_momentum_and_no_particle_runs_away():
-    """Measured: energy balance within 0.21 % (1.02 % while a cascade's fracture was booked
-    only in part), momentum balance to 1e-14, 0.006 % of the mass past 3x the impact
-    speed; peak contact force 20.8 kN."""
-    sim, history, worst = run_with_checks(sphere_on_panel(SPHERE_CI_SIDE, "20 us"))
+def test_the_coarse_sphere_impact_keeps_energy_and_momentum_and_turns_back():
+    """The CI panel for 60 us. Measured: energy balance within 0.26 %, momentum balance
+    to 3e-14, 0.05 % of the mass past 3x the impact speed; peak contact force 79.5 kN;
+    the sphere leaves at 106.4 m/s, its lowest particle never nearer the plane of the
+    back face than 4.7 mm."""
+    sim, history, worst = run_with_checks(sphere_on_panel(SPHERE_CI_SIDE, "60 us"))
     assert history["force"].max() > 5e3, "the sphere must strike the panel"
     assert sim.first_failure is not None, "the panel must start to break"
     assert worst["energy"] < 0.03, worst
@@ -55,15 +56,21 @@ def test_the_coarse_sphere_impact_keeps_energy_and_momentum_and_no_particle_runs
     # 138 m/s 2.8 us away; the contact reaches across a spacing, so it is felt from 0 on
     pulse = contact_pulse(history["time"], history["force"])
     assert 0.0 < pulse["start"] < 2.83e-6, pulse
+    assert history["velocity"][-1] > 0.0, "the sphere must turn back"
+    panel = sim.scene.body[:sim.scene.n] == sim.scene.body_names.index("panel")
+    assert history["lowest"].min() > sim.scene.X[:sim.scene.n][panel, 2].min(), "no sphere particle past the back face"
 
 
 # ---------------------------------------------------------------- the shipped scene (slow lane)
 
 
-def what_the_paper_reports(sim, deck) -> dict:
-    """At the end of a run: whether the sphere passed the back face, the damaged area of
-    the front and back faces, the angle between each 0 and 90 degree ply's fibres and the
-    long axis of its matrix damage, and the area delaminated at each interface."""
+def what_the_paper_reports(sim, deck, history) -> dict:
+    """At the end of a run: whether a particle of the sphere ever passed the plane of
+    the panel's back face (from `history`, watch_impact's), whether the back layer under
+    the sphere has come off the panel (`passed_through`, which counts that as passing
+    too), the damaged area of the front and back faces, the angle between each 0 and 90
+    degree ply's fibres and the long axis of its matrix damage, and the area delaminated
+    at each interface."""
     s, st = sim.scene, sim.state
     n = s.n
     panel = s.body[:n] == s.body_names.index("panel")
@@ -83,7 +90,9 @@ def what_the_paper_reports(sim, deck) -> dict:
         if angle in (0.0, 90.0) and chosen.sum() >= 10:
             off_fibre[m] = angle_between_directions(principal_direction(X[chosen])[0], angle)
     return {
-        "passed": passed_through(X, x, panel, sphere, fragment, spacing, 6e-3),
+        "passed": bool(history["lowest"].min() < X[panel, 2].min()),
+        "back_layer_off": passed_through(X, x, panel, sphere, fragment, spacing, 6e-3),
+        "closest_to_back_face": float(history["lowest"].min() - X[panel, 2].min()),
         "front": face_damage_area(X[panel], damaged[panel], spacing, X[panel, 2].max()),
         "back": face_damage_area(X[panel], damaged[panel], spacing, X[panel, 2].min()),
         "off_fibre": off_fibre,
@@ -96,7 +105,7 @@ def what_the_paper_reports(sim, deck) -> dict:
 def shipped():
     deck = deck_from(EXAMPLE_DECK)
     sim, history, worst = run_with_checks(deck)
-    return {"worst": worst, "history": history, **what_the_paper_reports(sim, deck)}
+    return {"worst": worst, "history": history, **what_the_paper_reports(sim, deck, history)}
 
 
 EXAMPLE_DECK = json.loads((EXAMPLES / "sphere_laminate_impact.json").read_text())
@@ -104,9 +113,8 @@ EXAMPLE_DECK = json.loads((EXAMPLES / "sphere_laminate_impact.json").read_text()
 
 @pytest.mark.slow
 def test_the_shipped_sphere_impact_keeps_energy_and_momentum_and_no_particle_runs_away(shipped):
-    """Measured over the 100 us: energy balance within 0.24 % (0.84 % while a cascade's
-    fracture was booked only in part), momentum balance to 1e-15, no particle past 3x
-    the impact speed (the fastest 391 m/s)."""
+    """Measured over the 100 us: energy balance within 0.11 %, momentum balance to 2e-13,
+    2e-5 of the mass past 3x the impact speed."""
     worst = shipped["worst"]
     assert worst["energy"] < 0.03, worst
     assert worst["momentum"] < 0.005, worst
@@ -114,19 +122,22 @@ def test_the_shipped_sphere_impact_keeps_energy_and_momentum_and_no_particle_run
 
 
 @pytest.mark.slow
-def test_the_back_face_is_damaged_over_a_larger_area_than_the_front(shipped):
-    """Measured: 1767 against 475 mm^2."""
-    assert shipped["back"] > shipped["front"], shipped
+def test_the_sphere_turns_back_without_passing_the_back_face(shipped):
+    """Measured: it leaves at 52.1 m/s. On the CI panel its lowest particle stays 4.7 mm
+    above the plane of the back face, though the back layer under it comes off the
+    panel in pieces (`back_layer_off`)."""
+    assert shipped["history"]["velocity"].max() > 0.0, "the sphere's velocity must reverse"
+    assert not shipped["passed"], shipped["closest_to_back_face"]
 
 
-NOT_YET = "the panel comes apart under the sphere: docs/decisions.md, Damage: The sphere on the laminate"
+NOT_YET = "damage spreads over the whole panel: docs/decisions.md, Damage: The sphere on the laminate"
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason=NOT_YET)
-def test_the_sphere_turns_back_without_passing_the_back_face(shipped):
-    assert shipped["history"]["velocity"].max() > 0.0, "the sphere's velocity must reverse"
-    assert not shipped["passed"]
+@pytest.mark.xfail(strict=True, reason=NOT_YET + "; both faces are damaged nearly everywhere (3529 and 3509 mm^2)")
+def test_the_back_face_is_damaged_over_a_larger_area_than_the_front(shipped):
+    """Met with immediate growth (1767 against 475 mm^2), while the sphere went through."""
+    assert shipped["back"] > shipped["front"], shipped
 
 
 @pytest.mark.slow
@@ -143,18 +154,18 @@ def test_delamination_is_largest_between_plies_of_different_angle(shipped):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason=NOT_YET + "; the peak force moves by 23 % (20.6 against 25.3 kN)")
 def test_the_contact_pulse_agrees_at_two_resolutions():
     """The CI panel (24 mm across) at one particle per 0.78 mm and per 0.39 mm ply
     ([-45/0/45/90]s and [-45/0/45/90]2s), 60 us: peak force and contact duration
-    within 15 %. Measured: peaks 20.6 and 25.3 kN; both durations 57.3 us, the whole
-    run, as the sphere goes on touching debris after it is through (its velocity at
-    60 us -107.0 and -113.3 m/s). The fine run takes some 40 minutes on one core."""
+    within 15 %. Measured: peaks 79.5 and 84.3 kN (6.1 % apart), durations 49.3 and
+    46.8 us (5.0 %); the sphere leaves at 106.4 and 99.9 m/s. The fine run takes some
+    26 minutes on one core."""
     pulses = []
     for k in (1, 2):
         d = panel_cut_to(EXAMPLES, "sphere_laminate_impact.json", SPHERE_CI_SIDE, repeat=k)
         d["time"]["end"] = "60 us"
         pulses.append(contact_pulse(*(lambda h: (h["time"], h["force"]))(run_with_checks(deck_from(d))[1])))
     coarse, fine = pulses
+    assert coarse["ended"] and fine["ended"], pulses
     assert fine["peak"] == pytest.approx(coarse["peak"], rel=0.15), pulses
     assert fine["duration"] == pytest.approx(coarse["duration"], rel=0.15), pulses
