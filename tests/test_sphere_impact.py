@@ -45,7 +45,7 @@ def test_the_coarse_sphere_impact_keeps_energy_and_momentum_and_turns_back():
     """The CI panel for 60 us. Measured: energy balance within 0.26 %, momentum balance
     to 3e-14, 0.05 % of the mass past 3x the impact speed; peak contact force 79.5 kN;
     the sphere leaves at 106.4 m/s, its lowest particle never nearer the plane of the
-    back face than 4.7 mm."""
+    back face than 4.1 mm."""
     sim, history, worst = run_with_checks(sphere_on_panel(SPHERE_CI_SIDE, "60 us"))
     assert history["force"].max() > 5e3, "the sphere must strike the panel"
     assert sim.first_failure is not None, "the panel must start to break"
@@ -123,7 +123,7 @@ def test_the_shipped_sphere_impact_keeps_energy_and_momentum_and_no_particle_run
 
 @pytest.mark.slow
 def test_the_sphere_turns_back_without_passing_the_back_face(shipped):
-    """Measured: it leaves at 52.1 m/s. On the CI panel its lowest particle stays 4.7 mm
+    """Measured: it leaves at 52.1 m/s. On the CI panel its lowest particle stays 4.1 mm
     above the plane of the back face, though the back layer under it comes off the
     panel in pieces (`back_layer_off`)."""
     assert shipped["history"]["velocity"].max() > 0.0, "the sphere's velocity must reverse"
