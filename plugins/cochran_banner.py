@@ -13,6 +13,12 @@ damage spreads instead of localising (docs/decisions.md, Damage: *Spall that
 converges*). With a `characteristic_length` l a bond fails at w_crit dx / l in a
 body of spacing dx: the law of eq. 24 at dx = l, the same failure strain at every
 spacing.
+
+With `critical_damage_by_mode` each failure mode of the body's criterion has its own
+w_crit, and a bond grows against that of the mode that started it (Q.MODE): after
+Chang-Chang, as the paper's §4.2.2 lets its bonds accumulate damage, an opening for
+fibre, matrix and delamination cracks each (docs/decisions.md, Damage: *The sphere on
+the laminate*, sets them from the ply's toughness).
 """
 
 from typing import Literal

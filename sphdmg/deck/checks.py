@@ -312,7 +312,10 @@ def _damage_issues(path: str, body) -> list[tuple[str, str]]:
             issues.append((f"{path}.damage.{kind}.law", f"'{name}' reads the stress in material axes: the body needs "
                            "axes (an orthotropic material, a laminate, or an axes block)"))
     criterion = laws.laws("initiation")[damage.initiation.law].law
-    return issues + _by_mode_issues(f"{path}.damage.growth", damage.growth, criterion)
+    for kind in ("initiation", "growth", "visibility"):
+        if getattr(damage, kind, None) is not None:
+            issues += _by_mode_issues(f"{path}.damage.{kind}", getattr(damage, kind), criterion)
+    return issues
 
 
 def _by_mode_issues(path: str, config, criterion) -> list[tuple[str, str]]:
