@@ -74,6 +74,6 @@ def test_kernels_defined_in_a_function_still_drive_damage():
                             neighbours, sigma, axes, np.zeros(2), np.zeros(2), np.zeros(2), np.zeros(0), 1e-9, damage,
                             damaging, np.zeros(2, np.bool_), np.zeros((2, 1)), failed, np.zeros(2, np.bool_),
                             np.zeros(0), np.zeros(0),
-                            np.array([0, 1], np.int8), np.zeros(2, np.int8))
+                            np.array([0, 1], np.int8), np.zeros(2, np.int8), np.zeros(2, np.bool_))
         assert damage.tolist() == [expected, expected]
     assert failed.all()

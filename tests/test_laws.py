@@ -497,7 +497,7 @@ def test_chang_chang_in_the_damage_stage_owner_and_symmetrisation():
         0, 2, p_init, needs, p_grow, nothing, False, np.zeros(0), 0.0, 0.0, False, np.zeros(2, np.int64), np.full(2, -1),
         X.copy(), X, offsets, neighbours, sigma, axes, np.zeros(2), np.zeros(2), np.zeros(2), np.zeros(0), 1e-9, damage,
         damaging, np.zeros(2, np.bool_), state, failed, np.zeros(2, np.bool_), np.zeros(0), np.zeros(0),
-        np.arange(6, dtype=np.int8), bond_mode)
+        np.arange(6, dtype=np.int8), bond_mode, np.zeros(2, np.bool_))
     assert (count, started) == (1, 1)
     assert bond_mode.tolist() == [1, 0]  # fibre tension, on the owner's copy only
     assert damaging.tolist() == [True, False]
@@ -539,7 +539,7 @@ def test_growth_by_mode_reads_the_mode_the_bond_started_in():
         needs_mask(["volume_increment", "area", "mode"]), False, np.zeros(0), 0.0, 0.0, False, np.zeros(2, np.int64),
         np.full(2, -1), X.copy(), X, offsets, neighbours, sigma, axes, np.zeros(2), np.zeros(2), volume_change,
         np.full(2, AREA), 1e-9, damage, damaging, np.zeros(2, np.bool_), state, failed, np.zeros(2, np.bool_),
-        np.zeros(0), np.zeros(0), np.array([0, 3, 4, 5, 6, 7], np.int8), bond_mode)
+        np.zeros(0), np.zeros(0), np.array([0, 3, 4, 5, 6, 7], np.int8), bond_mode, np.zeros(2, np.bool_))
     assert bond_mode.tolist() == [3, 0]  # the run's code of fibre tension
     assert damage[0] == pytest.approx(0.25, rel=1e-12)
     assert damage[1] == 0.0

@@ -143,7 +143,8 @@ def _pair(kernel, params, sigma_i, sigma_j, factors, law_axes=None, screened=Fal
                         float(tension.max()), 0.0, pairs_once, np.array([0, 2]), reverse, X.copy(), X, offsets,
                         neighbours, sigma, axes, np.zeros(2), np.zeros(2), np.zeros(2), np.zeros(0), 1e-9, damage,
                         damaging, np.zeros(2, np.bool_), np.zeros((2, 1)), failed, np.zeros(2, np.bool_), weakness,
-                        row_weakness, np.array([0, 3], np.int8) if mode is None else np.arange(6, dtype=np.int8), bond_mode)
+                        row_weakness, np.array([0, 3], np.int8) if mode is None else np.arange(6, dtype=np.int8), bond_mode,
+                        np.zeros(2, np.bool_))
     return damaging.tolist(), bond_mode.tolist()
 
 

@@ -40,10 +40,11 @@ WEAKENED = SCALE_STRESS = GROW_WHILE_LOADED = False  # SWITCHES
 def damage_bonds(first, last, p_init, needs_initiation, p_grow, needs_growth, screened, tension, tension_max,
                  von_mises_max, pairs_once, upper, reverse, x, X, offsets, neighbours, sigma, axes, von_mises,
                  max_principal, volume_change, area, dt, damage, damaging, row_damaging, state, failed, row_failed,
-                 weakness, row_weakness, mode_codes, bond_mode):
+                 weakness, row_weakness, mode_codes, bond_mode, row_grew):
     """Initiation and growth for the bonds of particles first..last-1; marks in
     `failed` the bonds that reach damage 1 in this step; returns how many, and how
-    many bonds started to damage; `row_failed[i]` says whether a bond row i grows failed
+    many bonds started to damage; `row_failed[i]` says whether a bond row i grows failed,
+    `row_grew[i]` whether one grew at all (its damage rose, failing or not)
     (with `pairs_once`, its reverse copy too, in a row not marked), and
     `row_damaging[i]` whether one is still growing, for every row the loop visits.
     A bond not yet damaging pays only for what the criterion reads; a damaging
@@ -81,6 +82,7 @@ def damage_bonds(first, last, p_init, needs_initiation, p_grow, needs_growth, sc
     top_mode = len(mode_codes) - 1
     for i in prange(first, last):
         row_failed[i] = False
+        row_grew[i] = False
         q = np.zeros(Q_SIZE)
         q[Q.DT] = dt
         # the row the criterion and the mode see: q itself, or its copy with the stress
@@ -180,6 +182,7 @@ def damage_bonds(first, last, p_init, needs_initiation, p_grow, needs_growth, sc
                 r = reverse[k] if pairs_once else -1
                 if w > damage[k]:
                     damage[k] = min(w, 1.0)
+                    row_grew[i] = True
                     if r >= 0:
                         damage[r] = damage[k]
                     if damage[k] >= 1.0:

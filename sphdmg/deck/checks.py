@@ -97,7 +97,7 @@ def cross_check(deck: m.Deck, base_dir: Path, max_particles: int | None = None) 
     from ..setup.geometry import contains, smallest_extent
     from .limits import resource_issues
 
-    issues = _vector_issues(deck) + _weak_spot_vector_issues(deck)
+    issues = _vector_issues(deck) + _weak_spot_vector_issues(deck) + _per_mode_issues(deck)
     if issues:
         return issues  # shapes are wrong: the geometric checks below would only repeat it
     issues = _range_issues(deck)
@@ -311,16 +311,28 @@ def _damage_issues(path: str, body) -> list[tuple[str, str]]:
         if laws.laws(kind)[name].law.needs_axes and not has_axes:
             issues.append((f"{path}.damage.{kind}.law", f"'{name}' reads the stress in material axes: the body needs "
                            "axes (an orthotropic material, a laminate, or an axes block)"))
-    criterion = laws.laws("initiation")[damage.initiation.law].law
-    for kind in ("initiation", "growth", "visibility"):
-        if getattr(damage, kind, None) is not None:
-            issues += _by_mode_issues(f"{path}.damage.{kind}", getattr(damage, kind), criterion)
+    return issues
+
+
+def _per_mode_issues(deck: m.Deck) -> list[tuple[str, str]]:
+    """A law's fields of one value per mode (deck.models.by_mode) name every mode of the
+    body's criterion, and no other: like a field's shape, checked before anything is
+    computed from the deck."""
+    from ..registry import get_registry
+
+    issues = []
+    for name, body in deck.bodies.items():
+        damage = getattr(body, "damage", None)
+        if damage is None:
+            continue
+        criterion = get_registry().laws("initiation")[damage.initiation.law].law
+        for kind in ("initiation", "growth", "visibility"):
+            if getattr(damage, kind, None) is not None:
+                issues += _by_mode_issues(f"bodies.{name}.damage.{kind}", getattr(damage, kind), criterion)
     return issues
 
 
 def _by_mode_issues(path: str, config, criterion) -> list[tuple[str, str]]:
-    """A law's fields of one value per mode (deck.models.by_mode) name every mode of the
-    body's criterion, and no other."""
     from ..setup.laws import criterion_modes
 
     modes = criterion_modes(criterion)

@@ -260,6 +260,7 @@ class DamageStage:
         self._visibility_bonds = [backend.build(law.driver.visibility_bonds) for law in laws]
         self.any_rule = any(law.rule is not None for law in laws)
         self._row_failed = np.zeros(scene.n, np.bool_)
+        self._row_grew = np.zeros(scene.n, np.bool_)
         b = backend
         self._particle_measures, self._tension_bounds = b.particle_measures, b.tension_bounds
         self._symmetrise, self._rows_with, self._detach = b.symmetrise, b.rows_with, b.detach
@@ -305,14 +306,15 @@ class DamageStage:
                 law.screened, st.tension, tension_max, von_mises_max, law.pairs_once, s.upper, s.reverse, st.x,
                 s.X, s.offsets, s.neighbours, st.sigma, s.axes, st.von_mises, st.max_principal, volume_change,
                 st.bond_area, dt, st.damage, st.damaging, st.row_damaging, st.bond_state, st.failed, self._row_failed,
-                law.weakness, law.row_weakness, law.mode_codes, st.bond_mode)
+                law.weakness, law.row_weakness, law.mode_codes, st.bond_mode, self._row_grew)
             failures += failed
             started += begun
         if started:  # only then can a particle have its first damaging bond
             for law in self.laws:
                 self._first_modes(law.first, law.last, s.offsets, st.bond_mode, st.failure_mode)
-        # a bond that grows where F and L weight it by its damage changes them in every step
-        regrown = self._any_weighted and bool((st.row_damaging & self._weighted).any())
+        # a bond that grows where F and L weight it by its damage changes them: in every step
+        # it grows in (a Cochran-Banner bond only in those that open it)
+        regrown = self._any_weighted and bool((self._row_grew & self._weighted).any())
         if not failures and not regrown:
             return
         self._now = st.time + dt  # the stage runs for the end of the step being taken
@@ -321,11 +323,11 @@ class DamageStage:
         # The rows whose damage may differ from their partners': those the drivers saw a
         # bond fail or grow in. Only a growing or a failing bond changes its damage, and
         # every pair was equal after the last failure (or, where F and L weight the bonds,
-        # after the last step). Without a failure, only the weighted rows.
+        # after the last step). Without a failure, only the weighted rows that grew.
         if failures:
             shared = np.flatnonzero(self._row_failed | st.row_damaging)
         else:
-            shared = np.flatnonzero(st.row_damaging & self._weighted)
+            shared = np.flatnonzero(self._row_grew & self._weighted)
         # both ends of a bond must see it fail before the rules run, and see what they broke after
         if failures and self.any_rule:
             self._symmetrise(shared, s.offsets, s.damage_partner, st.damage, st.failed)
@@ -352,10 +354,10 @@ class DamageStage:
 
     def _rows_regrown(self, shared: np.ndarray) -> np.ndarray:
         """Flags the weighted rows whose bonds' damage grew, once `shared` has handed it
-        to the partners: those of `shared` with a bond still growing, and the rows of
-        those bonds' partners."""
+        to the partners: those of `shared` with a bond that grew in this step, and the
+        rows of the partners of their bonds still growing."""
         s, st = self.scene, self.state
-        mine = shared[st.row_damaging[shared] & self._weighted[shared]]
+        mine = shared[self._row_grew[shared] & self._weighted[shared]]
         bonds = bonds_of(s.offsets, mine)
         regrown = np.zeros(s.n, np.bool_)
         regrown[mine] = True
