@@ -364,6 +364,7 @@ _COMMANDS = {"run": _cmd_run, "bench": _cmd_bench, "validate": _cmd_validate, "s
 
 
 EXIT_INTERRUPTED = 130  # 128 + SIGINT, as a shell reports a command Ctrl-C stopped
+EXIT_BROKEN_PIPE = 141  # 128 + SIGPIPE, as a shell reports a command whose reader closed the pipe
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -382,4 +383,7 @@ def main(argv: list[str] | None = None) -> int:
             return _fail(str(exc), EXIT_INVALID)
     except KeyboardInterrupt:  # a run's step loop saves its state itself; elsewhere there is nothing to save
         return _fail("interrupted", EXIT_INTERRUPTED)
+    except BrokenPipeError:  # the reader went away (`sphdmg plugins | head`): say nothing more to it
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # so that the exit's flush cannot fail again
+        return EXIT_BROKEN_PIPE
 

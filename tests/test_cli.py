@@ -151,3 +151,14 @@ def test_a_checkpoint_of_a_later_format_is_refused_with_exit_2(tmp_path):
     assert r.stderr.strip() == (f"error: --restart {out}: its checkpoint has format version {FORMAT_VERSION + 1}, "
                                 f"and this sphdmg reads versions up to {FORMAT_VERSION}: restart it with the sphdmg "
                                 f"that wrote it, or a newer one")
+
+
+def test_a_reader_that_closes_the_pipe_gets_no_traceback():
+    """`sphdmg plugins | head -1`, with the reader gone before the first line: the command
+    stops quietly with the shell's code for SIGPIPE."""
+    proc = subprocess.Popen([sys.executable, "-m", "sphdmg", "plugins"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE)
+    proc.stdout.close()  # no reader: the first write fails, whatever the pipe's buffer holds
+    stderr = proc.stderr.read().decode()
+    assert proc.wait() == 141, stderr
+    assert stderr == "", stderr
