@@ -43,10 +43,10 @@ def damage_bonds(first, last, p_init, needs_initiation, p_grow, needs_growth, sc
                  weakness, row_weakness, mode_codes, bond_mode, row_grew):
     """Initiation and growth for the bonds of particles first..last-1; marks in
     `failed` the bonds that reach damage 1 in this step; returns how many, and how
-    many bonds started to damage; `row_failed[i]` says whether a bond row i grows failed,
-    `row_grew[i]` whether one grew at all (its damage rose, failing or not)
-    (with `pairs_once`, its reverse copy too, in a row not marked), and
-    `row_damaging[i]` whether one is still growing, for every row the loop visits.
+    many bonds started to damage; `row_failed[i]` says whether a bond row i grows failed
+    (with `pairs_once`, its reverse copy too, in a row not marked), `row_grew[i]` whether
+    one grew at all (failing or not), and `row_damaging[i]` whether one is still growing,
+    for every row the loop visits.
     A bond not yet damaging pays only for what the criterion reads; a damaging
     one only for what the growth law reads (the needs are core.damage.NEED_ bits).
     `screened`: a row without a bond still growing (`row_damaging`) is skipped when the
