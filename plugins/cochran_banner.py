@@ -62,13 +62,14 @@ def traction_over_strength(q, params):
     return q[Q.TRACTION] / params[0]
 
 
-@jit
-def accumulated_opening(q, params, state, damage):
+@jit(inline=True)
+def _opened(q, state, damage, critical):
+    """The damage of a bond that fails at the opening `critical` (w_crit)."""
     dv = q[Q.VOLUME_INCREMENT]
     if dv <= 0.0:
         return damage  # only opening grows the damage; skipping the power here halves the stage's cost
     state[0] += dv
-    relative_opening = state[0] / (q[Q.AREA] * params[0])
+    relative_opening = state[0] / (q[Q.AREA] * critical)
     if relative_opening >= 1.0:
         return 1.0
     # not ** or np.cbrt: a bond that opens every step would spend most of the stage in libm
@@ -76,16 +77,14 @@ def accumulated_opening(q, params, state, damage):
 
 
 @jit
+def accumulated_opening(q, params, state, damage):
+    return _opened(q, state, damage, params[0])
+
+
+@jit
 def accumulated_opening_by_mode(q, params, state, damage):
-    """accumulated_opening with the w_crit of the bond's mode, params[mode - 1]."""
-    dv = q[Q.VOLUME_INCREMENT]
-    if dv <= 0.0:
-        return damage
-    state[0] += dv
-    relative_opening = state[0] / (q[Q.AREA] * params[int(q[Q.MODE]) - 1])
-    if relative_opening >= 1.0:
-        return 1.0
-    return two_thirds_power(relative_opening)
+    """With the w_crit of the mode the bond started in, params[mode - 1]."""
+    return _opened(q, state, damage, params[int(q[Q.MODE]) - 1])
 
 
 def compile_growth(config, body=None):

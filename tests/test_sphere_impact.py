@@ -41,6 +41,14 @@ def run_with_checks(deck):
     return watched.sim, watched.history, watched.worst
 
 
+def closest_to_back_face(sim, history) -> float:
+    """How near the sphere's lowest particle came to the plane of the panel's back face
+    over the run (negative: a sphere particle passed it), from watch_impact's history."""
+    s = sim.scene
+    panel = s.body[: s.n] == s.body_names.index("panel")
+    return float(history["lowest"].min() - s.X[: s.n][panel, 2].min())
+
+
 def test_the_coarse_sphere_impact_keeps_energy_and_momentum_and_turns_back():
     """The CI panel for 60 us. Measured: energy balance within 0.26 %, momentum balance
     to 3e-14, 0.05 % of the mass past 3x the impact speed; peak contact force 79.5 kN;
@@ -57,8 +65,7 @@ def test_the_coarse_sphere_impact_keeps_energy_and_momentum_and_turns_back():
     pulse = contact_pulse(history["time"], history["force"])
     assert 0.0 < pulse["start"] < 2.83e-6, pulse
     assert history["velocity"][-1] > 0.0, "the sphere must turn back"
-    panel = sim.scene.body[:sim.scene.n] == sim.scene.body_names.index("panel")
-    assert history["lowest"].min() > sim.scene.X[:sim.scene.n][panel, 2].min(), "no sphere particle past the back face"
+    assert closest_to_back_face(sim, history) > 0.0, "no sphere particle past the back face"
 
 
 # ---------------------------------------------------------------- the shipped scene (slow lane)
@@ -90,9 +97,9 @@ def what_the_paper_reports(sim, deck, history) -> dict:
         if angle in (0.0, 90.0) and chosen.sum() >= 10:
             off_fibre[m] = angle_between_directions(principal_direction(X[chosen])[0], angle)
     return {
-        "passed": bool(history["lowest"].min() < X[panel, 2].min()),
+        "passed": closest_to_back_face(sim, history) < 0.0,
         "back_layer_off": passed_through(X, x, panel, sphere, fragment, spacing, 6e-3),
-        "closest_to_back_face": float(history["lowest"].min() - X[panel, 2].min()),
+        "closest_to_back_face": closest_to_back_face(sim, history),
         "front": face_damage_area(X[panel], damaged[panel], spacing, X[panel, 2].max()),
         "back": face_damage_area(X[panel], damaged[panel], spacing, X[panel, 2].min()),
         "off_fibre": off_fibre,
